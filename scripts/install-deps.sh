@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages surftex needs to build, test and run.
+# Does nothing (and needs no network) when every package is already present.
+set -euo pipefail
+
+PACKAGES=(
+  build-essential cmake pkg-config
+  libcgal-dev          # isotropic remeshing (src/surftex/mesh/remesh.cpp only)
+  libassimp-dev        # mesh readers: OBJ, PLY, OFF, STL, glTF/GLB
+  libstb-dev           # PNG/JPEG decode, PNG encode
+  libtinygltf-dev nlohmann-json3-dev  # GLB writer
+  libcli11-dev         # argument parsing (src/app/main.cpp only)
+  libosmesa6-dev       # headless preview renderer (Mesa, no display, no GPU)
+  libgtest-dev libbenchmark-dev
+  clang libclang-rt-14-dev  # libFuzzer target for the readers (optional build)
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}" >&2
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done" >&2

@@ -1,0 +1,4 @@
+list(APPEND SURFTEX_SOURCES
+  src/surftex/hierarchy/face_hierarchy.cpp
+  src/surftex/hierarchy/neighbourhood.cpp
+)

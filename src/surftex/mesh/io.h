@@ -1,0 +1,52 @@
+// Reading meshes from files (OBJ, PLY, OFF, STL, glTF/GLB) and preparing them for the
+// method: welding, validation, repair. See mesh/repair.h for the repair steps.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "surftex/core/types.h"
+#include "surftex/mesh/trimesh.h"
+
+namespace surftex {
+
+/// What reading and repairing did, for reports and warnings.
+struct MeshReadReport {
+  std::string format;                 ///< "obj", "ply", "off", "stl", "gltf", "glb"
+  Index raw_vertices = 0, raw_faces = 0;  ///< as in the file (after triangulation)
+  Index welded_vertices = 0;          ///< vertices merged as duplicates
+  Index degenerate_faces = 0;         ///< dropped (zero area or repeated vertex)
+  Index duplicate_faces = 0;          ///< dropped (same three vertices as another face)
+  Index nonmanifold_vertices_split = 0;
+  Index nonmanifold_edges_split = 0;
+  Index flipped_faces = 0;            ///< re-oriented for consistency / outward normals
+  Index small_components_dropped = 0;
+  std::vector<std::string> warnings;  ///< one line each
+};
+
+struct MeshReadOptions {
+  /// Drop connected components with fewer than this fraction of all faces (0: keep all).
+  double drop_components_below = 0.0;
+  /// Split non-manifold vertices and edges where that is safe (else refuse).
+  bool repair_nonmanifold = true;
+};
+
+/// A mesh as read, with optional per-face colours (PLY with face colours, our own outputs).
+struct MeshData {
+  TriMesh mesh;
+  std::vector<std::array<std::uint8_t, 3>> face_colours;  ///< empty when the file has none
+};
+
+/// Reads a mesh file, format by extension (and content where the extension is ambiguous),
+/// triangulating polygons. Returns the raw triangles with duplicate vertices welded.
+/// Throws IoError (missing/unreadable), FormatError (wrong format, truncated, garbage,
+/// NaN/inf coordinates, indices out of range), each with a one-line message naming the file.
+MeshData read_mesh_file(const std::string& path, MeshReadReport* report = nullptr);
+
+/// read_mesh_file, then validation and repair (repair.h): a manifold, consistently oriented
+/// mesh with outward-facing closed components. Throws TopologyError when it cannot be repaired.
+TriMesh load_mesh(const std::string& path, const MeshReadOptions& options = {}, MeshReadReport* report = nullptr);
+
+}  // namespace surftex

@@ -1,0 +1,4 @@
+list(APPEND SURFTEX_SOURCES
+  src/surftex/mesh/trimesh.cpp
+  src/surftex/mesh/subdivide.cpp
+)

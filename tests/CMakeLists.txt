@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Tests read real data from ../shared/data (beside the repo) and from the repo's data/.
+get_filename_component(SURFTEX_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+function(surftex_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE surftex GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    SURFTEX_SHARED_DATA="${SURFTEX_SHARED_DATA}"
+    SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data"
+    SURFTEX_CLI="$<TARGET_FILE:surftex_cli>")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+surftex_test(test_mesh test_mesh.cpp)
