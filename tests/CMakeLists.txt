@@ -14,4 +14,4 @@ function(surftex_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
-surftex_test(test_mesh test_mesh.cpp)
+surftex_test(test_hierarchy test_hierarchy.cpp)

@@ -1,0 +1,103 @@
+#include "surftex/exemplar/exemplar.h"
+
+#include <cmath>
+#include <string>
+
+#include "surftex/core/error.h"
+#include "surftex/image/raster.h"
+
+namespace surftex {
+
+int smallest_valid_sample_size(int levels) { return kMinBaseRows << (levels - 1); }
+
+std::vector<int> resolve_neighbourhood_sizes(const std::vector<int>& sizes, int levels) {
+  std::vector<int> out;
+  if (sizes.empty()) {
+    for (int k = 0; k < levels; ++k) out.push_back(k == 0 ? 12 : 36);
+    return out;
+  }
+  if (static_cast<int>(sizes.size()) == 1) return std::vector<int>(levels, sizes[0]);
+  if (static_cast<int>(sizes.size()) != levels)
+    throw InvalidArgument("neighbourhood sizes: give one per level (" + std::to_string(levels) + ") or one for all");
+  for (int s : sizes)
+    if (s != 12 && s != 36) throw InvalidArgument("neighbourhood size must be 12 or 36 (got " + std::to_string(s) + ")");
+  return sizes;
+}
+
+Image prepare_sample(const Image& img, int& levels, std::vector<std::string>& warnings, int min_levels) {
+  if (img.empty()) throw InvalidArgument("the sample image is empty");
+  if (levels < 1) throw InvalidArgument("levels must be at least 1 (got " + std::to_string(levels) + ")");
+  Image sq = img;
+  if (img.width != img.height) {
+    sq = crop_square_centre(img);
+    warnings.push_back("sample is " + std::to_string(img.width) + " x " + std::to_string(img.height) +
+                       ": centre-cropped to " + std::to_string(sq.width) + " x " + std::to_string(sq.height));
+  }
+  const int m0 = sq.width;
+  while (levels > min_levels && m0 < smallest_valid_sample_size(levels)) {
+    warnings.push_back("sample of " + std::to_string(m0) + " px is too small for " + std::to_string(levels) +
+                       " levels (needs " + std::to_string(smallest_valid_sample_size(levels)) + " px): using " +
+                       std::to_string(levels - 1) + " levels");
+    --levels;
+  }
+  if (m0 < smallest_valid_sample_size(levels))
+    throw InvalidArgument("sample of " + std::to_string(m0) + " px is too small for " + std::to_string(levels) +
+                          " levels: the smallest valid size is " + std::to_string(smallest_valid_sample_size(levels)) +
+                          " px; use a larger image or fewer --levels");
+  const int unit = 1 << (levels - 1);
+  const int r = std::max(kMinBaseRows, static_cast<int>(std::lround(static_cast<double>(m0) / unit)));
+  const int m = r * unit;
+  if (m != m0) {
+    warnings.push_back("sample of " + std::to_string(m0) + " px resampled to " + std::to_string(m) +
+                       " px (valid sizes are multiples of " + std::to_string(unit) + " for " + std::to_string(levels) +
+                       " levels)");
+    sq = resize_bilinear(sq, m, m);
+  }
+  return sq;
+}
+
+Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
+  const int K = options.levels;
+  if (K < 1) throw InvalidArgument("levels must be at least 1");
+  if (sample.width != sample.height) throw InvalidArgument("the sample must be square (use prepare_sample)");
+  const int unit = 1 << (K - 1);
+  if (sample.width % unit != 0 || sample.width / unit < kMinBaseRows)
+    throw InvalidArgument("sample size " + std::to_string(sample.width) + " is not r * 2^(K-1) with r >= " +
+                          std::to_string(kMinBaseRows) + " (use prepare_sample)");
+  size_px_ = sample.width;
+  sizes_ = resolve_neighbourhood_sizes(options.neighbourhood_sizes, K);
+  const double m = sample.width;
+  // Finest level: m rows of equilateral triangles over the image (row height one pixel).
+  grid_ = FaceHierarchy::planar_grid(sample.width / unit, 0.0, 0.0, m, m, K);
+  ops_ = std::make_unique<PyramidOps>(grid_);
+  const HierarchyLevel& fine = grid_.finest();
+  pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(sample, fine)));
+  if (options.rotated_grid) pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(rotate90(sample), fine)));
+
+  nbhd_.resize(K);
+  cands_.resize(K);
+  for (int k = 0; k < K; ++k) {
+    const HierarchyLevel& L = grid_.level(k);
+    nbhd_[k] = build_neighbourhoods(L.conn, L.num_faces(), sizes_[k]);
+    CandidateSet& cs = cands_[k];
+    cs.neighbourhood = sizes_[k];
+    cs.dim = 3 * sizes_[k];
+    // Only faces with a complete neighbourhood are candidates (paper-notes "Boundaries").
+    for (int g = 0; g < num_grids(); ++g)
+      for (Index f = 0; f < L.num_faces(); ++f)
+        if (nbhd_[k].complete(f)) cs.refs.push_back({g, f});
+    if (cs.refs.empty())
+      throw InvalidArgument("the sample grid has no complete neighbourhood at level " + std::to_string(k) +
+                            ": use a larger sample or fewer levels");
+    cs.features.resize(cs.refs.size() * cs.dim);
+    for (std::size_t c = 0; c < cs.refs.size(); ++c) {
+      const FaceSignal& G = pyramids_[cs.refs[c].grid].G[k];
+      const Index* nb = nbhd_[k].of(cs.refs[c].face);
+      float* out = cs.features.data() + c * cs.dim;
+      for (int t = 0; t < cs.neighbourhood; ++t)
+        for (int ch = 0; ch < 3; ++ch) out[3 * t + ch] = G[nb[t]][ch];
+    }
+  }
+}
+
+}  // namespace surftex

@@ -1,0 +1,117 @@
+// Penalised nearest-neighbour search over the candidate neighbourhoods of one level
+// (paper sections 3.2 and 5.1, Algorithm 2).
+//
+// For a synthesis neighbourhood S (3 sectors of p faces, RGB each, some positions possibly
+// missing = wild cards) and a candidate A, the raw squared distance at rotation r is
+//     d_r(A) = sum over sectors s, positions q, channels of  w * (S[(s + r) % 3][q] - A[s][q])^2
+// with w = 0 at missing positions, and the candidate's distance is min over r of d_r (the
+// "three rotations" of section 4.6). The penalty multiplies the Euclidean distance by
+// base^(c[j] - c_min) (paper-notes "Sampling"), that is the squared distance by
+// base^(2 (c[j] - c_min)). The chosen candidate minimises the penalised squared distance;
+// ties go to the lowest candidate index, then the lowest rotation.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "surftex/exemplar/exemplar.h"
+
+namespace surftex {
+
+/// A synthesis neighbourhood, prepared once per query in the three rotations.
+struct Query {
+  int dim = 0;
+  /// rotated[r * dim + t]: value t of the query turned by rotation r (0 where missing).
+  std::vector<float> rotated;
+  /// weight[r * dim + t]: 1 where the value exists, 0 for a wild card.
+  std::vector<float> weight;
+  bool has_wildcards = false;
+};
+
+/// How the count of past choices scales distances: factor_sq[delta] multiplies the raw
+/// squared distance of a candidate chosen delta = c[j] - c_min times more than the least
+/// chosen one. Deltas beyond the table use its last entry.
+struct Penalty {
+  const std::uint32_t* counts = nullptr;  ///< per candidate; nullptr: no penalty
+  std::uint32_t c_min = 0;
+  const std::vector<double>* factor_sq = nullptr;
+
+  double factor(std::size_t c) const {
+    if (!counts) return 1.0;
+    const std::uint32_t d = counts[c] - c_min;
+    const auto& t = *factor_sq;
+    return d < t.size() ? t[d] : t.back();
+  }
+};
+
+struct Match {
+  std::int64_t candidate = -1;
+  int rotation = 0;
+  double penalised = std::numeric_limits<double>::infinity();
+  float raw = std::numeric_limits<float>::infinity();  ///< raw squared distance at `rotation`
+};
+
+/// The raw squared distance of one candidate at one rotation: the single definition every
+/// search backend uses, so that an accelerated search reproduces the reference bit for bit.
+float raw_distance(const Query& q, int rotation, const float* candidate);
+
+/// Best rotation of one candidate (lowest distance, lowest rotation on ties).
+inline void best_rotation(const Query& q, const float* candidate, float& d, int& r) {
+  d = raw_distance(q, 0, candidate);
+  r = 0;
+  for (int rr = 1; rr < 3; ++rr) {
+    const float x = raw_distance(q, rr, candidate);
+    if (x < d) {
+      d = x;
+      r = rr;
+    }
+  }
+}
+
+enum class SearchKind { kBrute, kExact, kApprox };
+SearchKind parse_search_kind(const std::string& name);  ///< "brute", "exact", "approx"
+std::string to_string(SearchKind k);
+
+/// A search structure over one level's candidates.
+class NeighbourSearch {
+ public:
+  virtual ~NeighbourSearch() = default;
+  virtual Match find(const Query& q, const Penalty& p) const = 0;
+};
+
+/// The reference: every candidate, every rotation, vectorised over the vector entries and
+/// split over threads by candidate blocks (result independent of the number of threads).
+class BruteForceSearch : public NeighbourSearch {
+ public:
+  explicit BruteForceSearch(const CandidateSet& c) : c_(&c) {}
+  Match find(const Query& q, const Penalty& p) const override;
+
+ private:
+  const CandidateSet* c_;
+};
+
+std::unique_ptr<NeighbourSearch> make_search(SearchKind kind, const CandidateSet& candidates);
+
+/// Keeps the penalty bookkeeping of one level: counts per candidate, exact c_min.
+class UsageCounter {
+ public:
+  UsageCounter(std::size_t n, std::vector<double> factor_sq);
+  Penalty penalty() const { return {counts_.data(), c_min_, &factor_sq_}; }
+  void add(std::size_t c);
+  const std::vector<std::uint32_t>& counts() const { return counts_; }
+  std::uint32_t c_min() const { return c_min_; }
+
+ private:
+  std::vector<std::uint32_t> counts_;
+  std::vector<std::size_t> histogram_;  // number of candidates with each count
+  std::uint32_t c_min_ = 0;
+  std::vector<double> factor_sq_;
+};
+
+/// The penalty table for base b: factor_sq[d] = b^(2 d) (b = 1: sampling with replacement).
+std::vector<double> penalty_table(double base, std::size_t size = 64);
+
+}  // namespace surftex
