@@ -2,4 +2,5 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/search.cpp
   src/surftex/synth/synthesize.cpp
   src/surftex/synth/targets.cpp
+  src/surftex/synth/matching_pass.cpp
 )

@@ -5,6 +5,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/core/rng.h"
+#include "surftex/synth/matching_pass.h"
 
 namespace surftex {
 
@@ -103,21 +104,22 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     UsageCounter usage(C.size(), table);
     LevelRecord& rec = R.levels[k];
     if (opt.keep_choices) rec.choice.assign(nf, -1);
-    Query q;
+    MatchingPass mp;
+    mp.reads = &N;
+    mp.build_query = [&](Index f, Query& q) { build_query(N, G, f, q); };
+    mp.commit = [&](Index f, const Match& m) {
+      const CandidateRef& a = C.refs[m.candidate];
+      G[f] = ex.value(k, a);
+      if (k + 1 < K) copy_children(ex.pyramid(a.grid).L[k + 1], a.face, L[k + 1], f, m.rotation);
+      if (opt.keep_choices) rec.choice[f] = m.candidate;
+    };
+    mp.progress_every = opt.progress_every;
     for (int pass = 0; pass < opt.passes; ++pass) {
-      const std::vector<std::int32_t> order = rng.permutation(nf);
-      for (Index n = 0; n < nf; ++n) {
-        const Index f = order[n];
-        build_query(N, G, f, q);
-        const Match m = search->find(q, usage.penalty());
-        const CandidateRef& a = C.refs[m.candidate];
-        G[f] = ex.value(k, a);
-        if (k + 1 < K) copy_children(ex.pyramid(a.grid).L[k + 1], a.face, L[k + 1], f, m.rotation);
-        usage.add(m.candidate);
-        if (opt.keep_choices) rec.choice[f] = m.candidate;
-        if (opt.progress && ((n + 1) % opt.progress_every == 0))
-          opt.progress({k, K, n + 1 + static_cast<std::int64_t>(pass) * nf, static_cast<std::int64_t>(nf) * opt.passes, pass, opt.passes});
-      }
+      if (opt.progress)
+        mp.progress = [&, pass](std::int64_t done) {
+          opt.progress({k, K, done + static_cast<std::int64_t>(pass) * nf, static_cast<std::int64_t>(nf) * opt.passes, pass, opt.passes});
+        };
+      run_matching_pass(mp, rng.permutation(nf), *search, usage);
     }
     if (opt.keep_choices) rec.counts = usage.counts();
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -1,0 +1,36 @@
+// One pass of neighbourhood matching over the faces of a level, in a given order
+// (paper section 5.1: "each face is visited in random order and its value is updated").
+//
+// The pass is defined sequentially: face order[n] is matched against the values left by
+// faces order[0..n-1] and the counts they added. An implementation may run queries in
+// parallel only if the result is the same as this sequential definition, whatever the number
+// of threads.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "surftex/hierarchy/neighbourhood.h"
+#include "surftex/synth/search.h"
+
+namespace surftex {
+
+struct MatchingPass {
+  /// The faces whose values a query of face f reads at this level (N.of(f)); a commit of face g
+  /// changes the value of g only.
+  const Neighbourhoods* reads = nullptr;
+  /// Builds the query of face f from the current values. Must be safe to call concurrently.
+  std::function<void(Index f, Query& q)> build_query;
+  /// Applies the match of face f (writes the value of f and anything no query reads).
+  std::function<void(Index f, const Match& m)> commit;
+  /// Called with the number of faces done, every `progress_every` faces.
+  std::function<void(std::int64_t done)> progress;
+  std::int64_t progress_every = 2048;
+};
+
+/// Runs the pass over `order`, using `search` and adding every choice to `usage`.
+void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
+                       const NeighbourSearch& search, UsageCounter& usage);
+
+}  // namespace surftex
