@@ -8,6 +8,7 @@ PACKAGES=(
   libcgal-dev          # isotropic remeshing (src/surftex/mesh/remesh.cpp only)
   libassimp-dev        # mesh readers: OBJ, PLY, OFF, STL, glTF/GLB
   libstb-dev           # PNG/JPEG decode, PNG encode
+  libpng-dev libjpeg-dev  # tests/test_image.cpp only: reference decoder, 16-bit PNG and progressive JPEG writers
   libtinygltf-dev nlohmann-json3-dev  # GLB writer
   libcli11-dev         # argument parsing (src/app/main.cpp only)
   libosmesa6-dev       # headless preview renderer (Mesa, no display, no GPU)

@@ -15,3 +15,8 @@ function(surftex_test name)
 endfunction()
 
 surftex_test(test_hierarchy test_hierarchy.cpp)
+surftex_test(test_image test_image.cpp)
+# libpng / libjpeg: independent decoder and the 16-bit PNG and progressive JPEG writers of the test.
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
+target_link_libraries(test_image PRIVATE PNG::PNG JPEG::JPEG)

@@ -1,0 +1,4 @@
+list(APPEND SURFTEX_SOURCES
+  src/surftex/image/image.cpp
+  src/surftex/image/raster.cpp
+)
