@@ -19,7 +19,8 @@ find_package(Threads REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CGAL CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
-find_package(TinyGLTF CONFIG QUIET)
+find_package(TinyGLTF CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
@@ -28,7 +29,7 @@ pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 # One source list per room (src/surftex/<room>/sources.cmake appends to SURFTEX_SOURCES).
 set(SURFTEX_SOURCES "")
 set(SURFTEX_CGAL_SOURCES "")
-foreach(room core mesh hierarchy pyramid image exemplar synth render eval)
+foreach(room core mesh hierarchy pyramid image exemplar synth render eval pipeline)
   include(src/surftex/${room}/sources.cmake OPTIONAL)
 endforeach()
 
@@ -42,7 +43,7 @@ endif()
 target_compile_definitions(surftex PUBLIC SURFTEX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(surftex
   PUBLIC OpenMP::OpenMP_CXX Threads::Threads
-  PRIVATE assimp::assimp PkgConfig::STB PkgConfig::OSMESA)
+  PRIVATE assimp::assimp PkgConfig::STB PkgConfig::OSMESA nlohmann_json::nlohmann_json)
 # CGAL (and its -frounding-math) only reaches the one translation unit that remeshes:
 # rooms list such files in SURFTEX_CGAL_SOURCES.
 if(SURFTEX_CGAL_SOURCES)

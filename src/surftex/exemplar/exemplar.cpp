@@ -65,6 +65,7 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
     throw InvalidArgument("sample size " + std::to_string(sample.width) + " is not r * 2^(K-1) with r >= " +
                           std::to_string(kMinBaseRows) + " (use prepare_sample)");
   size_px_ = sample.width;
+  image_ = sample;
   sizes_ = resolve_neighbourhood_sizes(options.neighbourhood_sizes, K);
   const double m = sample.width;
   // Finest level: m rows of equilateral triangles over the image (row height one pixel).

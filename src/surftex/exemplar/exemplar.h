@@ -71,11 +71,15 @@ class Exemplar {
   const CandidateSet& candidates(int k) const { return cands_[k]; }
   const std::vector<int>& neighbourhood_sizes() const { return sizes_; }
 
+  /// The sample as given to the constructor.
+  const Image& image() const { return image_; }
+
   /// G_A[k] of a candidate.
   const RGB& value(int k, const CandidateRef& c) const { return pyramids_[c.grid].G[k][c.face]; }
 
  private:
   int size_px_ = 0;
+  Image image_;
   std::vector<int> sizes_;
   FaceHierarchy grid_;
   std::unique_ptr<PyramidOps> ops_;

@@ -4,6 +4,8 @@
 #include <omp.h>
 
 #include "surftex/core/error.h"
+#include "surftex/synth/search_approx.h"
+#include "surftex/synth/search_exact.h"
 
 namespace surftex {
 
@@ -66,7 +68,7 @@ Match BruteForceSearch::find(const Query& q, const Penalty& p) const {
       float d;
       int r;
       best_rotation(q, C.feature(c), d, r);
-      const double pd = static_cast<double>(d) * p.factor(c);
+      const double pd = p.apply(d, c);
       if (pd < local.penalised) {  // strict: the first (lowest) index wins ties within a block
         local.candidate = c;
         local.rotation = r;
@@ -83,10 +85,8 @@ Match BruteForceSearch::find(const Query& q, const Penalty& p) const {
 std::unique_ptr<NeighbourSearch> make_search(SearchKind kind, const CandidateSet& candidates) {
   switch (kind) {
     case SearchKind::kBrute: return std::make_unique<BruteForceSearch>(candidates);
-    case SearchKind::kExact:
-    case SearchKind::kApprox:
-      // Until the accelerated searches exist the reference answers (same results, slower).
-      return std::make_unique<BruteForceSearch>(candidates);
+    case SearchKind::kExact: return std::make_unique<ExactSearch>(candidates);
+    case SearchKind::kApprox: return std::make_unique<ApproxSearch>(candidates);
   }
   return nullptr;
 }

@@ -45,6 +45,12 @@ struct Penalty {
     const auto& t = *factor_sq;
     return d < t.size() ? t[d] : t.back();
   }
+  /// The penalised squared distance of candidate c at raw squared distance `raw`. An infinite
+  /// factor (sampling without replacement) gives infinity even at raw distance 0.
+  double apply(float raw, std::size_t c) const {
+    const double f = factor(c);
+    return f == std::numeric_limits<double>::infinity() ? f : static_cast<double>(raw) * f;
+  }
 };
 
 struct Match {

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "surftex/core/error.h"
 #include "surftex/core/rng.h"
@@ -9,45 +10,116 @@
 
 namespace surftex {
 
+namespace {
+const std::vector<std::pair<Method, std::string>>& method_table() {
+  static const std::vector<std::pair<Method, std::string>> t = {
+      {Method::kPaper, "paper"},           {Method::kGreedy, "greedy"},       {Method::kNoReplacement, "no-replacement"},
+      {Method::kRandomInit, "random-init"}, {Method::kWeiLevoy, "wei-levoy"}, {Method::kTriplanar, "triplanar"}};
+  return t;
+}
+}  // namespace
+
+const std::vector<std::string>& method_names() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& [m, s] : method_table()) n.push_back(s);
+    return n;
+  }();
+  return names;
+}
+
 Method parse_method(const std::string& name) {
-  if (name == "paper") return Method::kPaper;
-  throw InvalidArgument("unknown method '" + name + "': use paper");
+  for (const auto& [m, s] : method_table())
+    if (s == name) return m;
+  std::string all;
+  for (const auto& s : method_names()) all += (all.empty() ? "" : ", ") + s;
+  throw InvalidArgument("unknown method '" + name + "': use one of " + all);
 }
 
 std::string to_string(Method m) {
-  switch (m) {
-    case Method::kPaper: return "paper";
-  }
+  for (const auto& [mm, s] : method_table())
+    if (mm == m) return s;
   return "?";
 }
 
 namespace {
 
-// The synthesis neighbourhood of face f in the three rotations (sector shifts).
-void build_query(const Neighbourhoods& N, const FaceSignal& G, Index f, Query& q) {
-  const int n = N.size, p = n / 3, dim = 3 * n;
-  q.dim = dim;
-  q.rotated.assign(3 * dim, 0.f);
-  q.weight.assign(3 * dim, 0.f);
-  q.has_wildcards = false;
+// Values of `N`'s faces around f, in the three rotations (sector shifts), written into the
+// query at offset `at`. `coarse`: read the parents of the faces from a level-(k-1) signal.
+void put_neighbourhood(const Neighbourhoods& N, const FaceSignal& G, Index f, bool coarse, int at, Query& q) {
+  const int n = N.size, p = n / 3, dim = q.dim;
   const Index* nb = N.of(f);
   for (int r = 0; r < 3; ++r) {
-    float* v = q.rotated.data() + r * dim;
-    float* w = q.weight.data() + r * dim;
+    float* v = q.rotated.data() + r * dim + at;
+    float* w = q.weight.data() + r * dim + at;
     for (int s = 0; s < 3; ++s)
       for (int i = 0; i < p; ++i) {
-        const Index face = nb[((s + r) % 3) * p + i];  // query sector (s + r) faces analysis sector s
+        // Query sector (s + r) % 3 faces candidate sector s.
+        const Index face = nb[((s + r) % 3) * p + i];
         const int t = s * p + i;
         if (face == kNone) {
           q.has_wildcards = true;
+          for (int c = 0; c < 3; ++c) v[3 * t + c] = 0.f, w[3 * t + c] = 0.f;
           continue;
         }
-        for (int c = 0; c < 3; ++c) {
-          v[3 * t + c] = G[face][c];
-          w[3 * t + c] = 1.f;
-        }
+        const RGB& x = G[coarse ? parent_of(face) : face];
+        for (int c = 0; c < 3; ++c) v[3 * t + c] = x[c], w[3 * t + c] = 1.f;
       }
   }
+}
+
+void start_query(Query& q, int dim) {
+  q.dim = dim;
+  q.rotated.resize(3 * dim);
+  q.weight.resize(3 * dim);
+  q.has_wildcards = false;
+}
+
+// The single-level query of the paper: the ordered neighbourhood at level k.
+void build_query(const Neighbourhoods& N, const FaceSignal& G, Index f, Query& q) {
+  start_query(q, 3 * N.size);
+  put_neighbourhood(N, G, f, false, 0, q);
+}
+
+// Wei & Levoy's two-level query: the level-k neighbourhood, then the parent of f and the
+// parents of f's one-distant neighbours (level k-1), all in f's own frame so that a rotation
+// is still a sector shift.
+void build_two_level_query(const Neighbourhoods& N, const Neighbourhoods& N12, const FaceSignal& G,
+                           const FaceSignal& Gc, Index f, Query& q) {
+  const int a = 3 * N.size;
+  start_query(q, a + 3 + 3 * N12.size);
+  put_neighbourhood(N, G, f, false, 0, q);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) {
+      q.rotated[r * q.dim + a + c] = Gc[parent_of(f)][c];
+      q.weight[r * q.dim + a + c] = 1.f;
+    }
+  put_neighbourhood(N12, Gc, f, true, a + 3, q);
+}
+
+// Candidates for the two-level query, built from the exemplar's level k and k-1 (k >= 1).
+CandidateSet two_level_candidates(const Exemplar& ex, int k, const Neighbourhoods& N12) {
+  const CandidateSet& C = ex.candidates(k);
+  CandidateSet T;
+  T.neighbourhood = C.neighbourhood;
+  const int a = C.dim;
+  T.dim = a + 3 + 3 * N12.size;
+  for (std::size_t c = 0; c < C.size(); ++c)
+    if (N12.complete(C.refs[c].face)) T.refs.push_back(C.refs[c]);
+  T.features.resize(T.refs.size() * T.dim);
+  std::size_t src = 0;
+  for (std::size_t c = 0; c < T.refs.size(); ++c) {
+    while (C.refs[src].grid != T.refs[c].grid || C.refs[src].face != T.refs[c].face) ++src;
+    float* out = T.features.data() + c * T.dim;
+    std::copy(C.feature(src), C.feature(src) + a, out);
+    const FaceSignal& Gc = ex.pyramid(T.refs[c].grid).G[k - 1];
+    const Index f = T.refs[c].face;
+    for (int ch = 0; ch < 3; ++ch) out[a + ch] = Gc[parent_of(f)][ch];
+    const Index* nb = N12.of(f);
+    for (int t = 0; t < N12.size; ++t)
+      for (int ch = 0; ch < 3; ++ch) out[a + 3 + 3 * t + ch] = Gc[parent_of(nb[t])][ch];
+  }
+  return T;
 }
 
 // Copies the four Laplacian children of analysis face `a` to those of synthesis face `s`,
@@ -55,6 +127,80 @@ void build_query(const Neighbourhoods& N, const FaceSignal& G, Index f, Query& q
 void copy_children(const FaceSignal& from, Index a, FaceSignal& to, Index s, int r) {
   to[child_centre(s)] = from[child_centre(a)];
   for (int i = 0; i < 3; ++i) to[child_corner(s, (i + r) % 3)] = from[child_corner(a, i)];
+}
+
+std::vector<double> method_penalty(const SynthesisOptions& opt) {
+  switch (opt.method) {
+    case Method::kGreedy:
+    case Method::kWeiLevoy: return penalty_table(1.0, 1);
+    case Method::kNoReplacement: return {1.0, std::numeric_limits<double>::infinity()};
+    default: return penalty_table(opt.penalty_base);
+  }
+}
+
+bool uses_laplacian(Method m) { return m == Method::kPaper || m == Method::kGreedy || m == Method::kNoReplacement; }
+
+// Random analysis values of level k: any face of either grid.
+void random_init(const Exemplar& ex, int k, Rng& rng, FaceSignal& G, Index nf) {
+  const Index na = ex.grid().level(k).num_faces();
+  G.resize(nf);
+  for (Index f = 0; f < nf; ++f) {
+    const auto g = static_cast<std::int32_t>(rng.below(ex.num_grids()));
+    G[f] = ex.pyramid(g).G[k][static_cast<Index>(rng.below(na))];
+  }
+}
+
+// Triplanar mapping: the sample tiled on the three axis planes, blended by |n|^sharpness.
+SynthesisResult triplanar(const Exemplar& ex, const FaceHierarchy& target, const PyramidOps& ops,
+                          const SynthesisOptions& opt) {
+  const int K = target.num_levels();
+  const HierarchyLevel& L = target.finest();
+  const Image& img = ex.image();
+  const int m = img.width;
+  // One sample texel row = one finest-face row: side a of the mean face, row height a sqrt(3)/2.
+  double area = 0;
+  for (double x : L.area) area += x;
+  const double side = std::sqrt(4.0 * area / L.num_faces() / std::sqrt(3.0));
+  const double texel = side * std::sqrt(3.0) / 2.0;
+  auto wrap = [m](double u) {
+    double x = std::fmod(u, static_cast<double>(m));
+    return x < 0 ? x + m : x;
+  };
+  auto tile = [&](double u, double v) {
+    // Bilinear with wrap-around (tiling).
+    const double x = wrap(u) - 0.5, y = wrap(v) - 0.5;
+    const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+    const double fx = x - x0, fy = y - y0;
+    RGB out{0, 0, 0};
+    for (int dy = 0; dy < 2; ++dy)
+      for (int dx = 0; dx < 2; ++dx) {
+        const int xi = ((x0 + dx) % m + m) % m, yi = ((y0 + dy) % m + m) % m;
+        const double w = (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy);
+        const RGB& p = img.pixels[static_cast<std::size_t>(yi) * m + xi];
+        for (int c = 0; c < 3; ++c) out[c] += static_cast<float>(w * p[c]);
+      }
+    return out;
+  };
+  FaceSignal fine(L.num_faces());
+  for (Index f = 0; f < L.num_faces(); ++f) {
+    const Vec3 n = face_normal(L.mesh, f);
+    const Vec3 c = L.centroid[f] / texel;
+    double w[3] = {std::pow(std::abs(n.x), opt.triplanar_sharpness), std::pow(std::abs(n.y), opt.triplanar_sharpness),
+                   std::pow(std::abs(n.z), opt.triplanar_sharpness)};
+    const double ws = w[0] + w[1] + w[2];
+    if (!(ws > 0)) w[2] = 1;
+    const RGB px = tile(c.y, -c.z), py = tile(c.x, -c.z), pz = tile(c.x, -c.y);
+    for (int ch = 0; ch < 3; ++ch)
+      fine[f][ch] = static_cast<float>((w[0] * px[ch] + w[1] * py[ch] + w[2] * pz[ch]) / (ws > 0 ? ws : 1));
+  }
+  SynthesisResult R;
+  R.G.resize(K);
+  R.levels.resize(K);
+  R.G[K - 1] = std::move(fine);
+  for (int k = K - 1; k >= 1; --k) R.G[k - 1] = ops.reduce(k, R.G[k]);
+  if (opt.progress)
+    for (int k = 0; k < K; ++k) opt.progress({k, K, target.level(k).num_faces(), target.level(k).num_faces(), 0, 1});
+  return R;
 }
 
 }  // namespace
@@ -68,63 +214,85 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
+  if (opt.method == Method::kTriplanar) return triplanar(ex, target, ops, opt);
 
   Rng rng(opt.seed);
   SynthesisResult R;
   R.G.resize(K);
   R.levels.resize(K);
   std::vector<FaceSignal> L(K);  // L_S[k], filled by the copies made at level k-1
-  const std::vector<double> table = penalty_table(opt.penalty_base);
+  const std::vector<double> table = method_penalty(opt);
+  const bool laplacian = uses_laplacian(opt.method);
 
   for (int k = 0; k < K; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
     const HierarchyLevel& level = target.level(k);
     const Index nf = level.num_faces();
-    const CandidateSet& C = ex.candidates(k);
     FaceSignal& G = R.G[k];
-    if (k == 0) {
-      // Level 0 starts from random analysis values (section 5): any face of either grid.
-      const Index na = ex.grid().level(0).num_faces();
-      G.resize(nf);
-      for (Index f = 0; f < nf; ++f) {
-        const auto g = static_cast<std::int32_t>(rng.below(ex.num_grids()));
-        G[f] = ex.pyramid(g).G[0][static_cast<Index>(rng.below(na))];
-      }
-    } else {
+    if (k > 0 && laplacian) {
       // G_S[k] = L_S[k] + project(G_S[k-1])   (Eq. 9)
       G = ops.project(k, R.G[k - 1]);
       for (Index f = 0; f < nf; ++f)
         for (int c = 0; c < 3; ++c) G[f][c] += L[k][f][c];
       FaceSignal().swap(L[k]);
+    } else {
+      // Level 0 of every method, and every level of the random-initialised ones (section 5).
+      random_init(ex, k, rng, G, nf);
     }
-    if (k + 1 < K) L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
+    const bool copy_l = laplacian && k + 1 < K;
+    if (copy_l) L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
 
     const Neighbourhoods N = build_neighbourhoods(level.conn, nf, ex.neighbourhood_sizes()[k]);
-    const std::unique_ptr<NeighbourSearch> search = make_search(opt.search, C);
-    UsageCounter usage(C.size(), table);
     LevelRecord& rec = R.levels[k];
     if (opt.keep_choices) rec.choice.assign(nf, -1);
-    MatchingPass mp;
-    mp.reads = &N;
-    mp.build_query = [&](Index f, Query& q) { build_query(N, G, f, q); };
-    mp.commit = [&](Index f, const Match& m) {
-      const CandidateRef& a = C.refs[m.candidate];
-      G[f] = ex.value(k, a);
-      if (k + 1 < K) copy_children(ex.pyramid(a.grid).L[k + 1], a.face, L[k + 1], f, m.rotation);
-      if (opt.keep_choices) rec.choice[f] = m.candidate;
+
+    // The passes of this level: (candidates, query builder, copies Laplacian children?).
+    struct PassSpec {
+      const CandidateSet* cands;
+      bool two_level;
     };
-    mp.progress_every = opt.progress_every;
-    for (int pass = 0; pass < opt.passes; ++pass) {
+    std::vector<PassSpec> passes;
+    CandidateSet two;
+    Neighbourhoods N12;
+    if (opt.method == Method::kWeiLevoy && k > 0) {
+      N12 = build_neighbourhoods(level.conn, nf, 12);
+      const HierarchyLevel& al = ex.grid().level(k);
+      two = two_level_candidates(ex, k, build_neighbourhoods(al.conn, al.num_faces(), 12));
+      passes = {{&two, true}, {&ex.candidates(k), false}};
+    } else {
+      for (int p = 0; p < opt.passes; ++p) passes.push_back({&ex.candidates(k), false});
+    }
+    const int np = static_cast<int>(passes.size());
+    for (int pi = 0; pi < np; ++pi) {
+      const CandidateSet& C = *passes[pi].cands;
+      const std::unique_ptr<NeighbourSearch> search = make_search(opt.search, C);
+      UsageCounter usage(C.size(), table);
+      MatchingPass mp;
+      mp.reads = &N;
+      if (passes[pi].two_level)
+        mp.build_query = [&](Index f, Query& q) { build_two_level_query(N, N12, G, R.G[k - 1], f, q); };
+      else
+        mp.build_query = [&](Index f, Query& q) { build_query(N, G, f, q); };
+      mp.commit = [&](Index f, const Match& m) {
+        const CandidateRef& a = C.refs[m.candidate];
+        G[f] = ex.value(k, a);
+        if (copy_l) copy_children(ex.pyramid(a.grid).L[k + 1], a.face, L[k + 1], f, m.rotation);
+        if (opt.keep_choices) rec.choice[f] = m.candidate;
+      };
+      mp.progress_every = opt.progress_every;
       if (opt.progress)
-        mp.progress = [&, pass](std::int64_t done) {
-          opt.progress({k, K, done + static_cast<std::int64_t>(pass) * nf, static_cast<std::int64_t>(nf) * opt.passes, pass, opt.passes});
+        mp.progress = [&, pi](std::int64_t done) {
+          opt.progress({k, K, done + static_cast<std::int64_t>(pi) * nf, static_cast<std::int64_t>(nf) * np, pi, np});
         };
       run_matching_pass(mp, rng.permutation(nf), *search, usage);
+      if (opt.keep_choices) {
+        rec.counts = usage.counts();
+        rec.candidates = C.size();
+      }
     }
-    if (opt.keep_choices) rec.counts = usage.counts();
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (opt.progress)
-      opt.progress({k, K, static_cast<std::int64_t>(nf) * opt.passes, static_cast<std::int64_t>(nf) * opt.passes, opt.passes - 1, opt.passes});
+      opt.progress({k, K, static_cast<std::int64_t>(nf) * np, static_cast<std::int64_t>(nf) * np, np - 1, np});
   }
   return R;
 }

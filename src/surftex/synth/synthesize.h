@@ -1,5 +1,6 @@
 // Coarse-to-fine texture synthesis on a face hierarchy (paper section 5, Algorithms 1 and 2,
-// as paper-notes.md fixes them).
+// as paper-notes.md fixes them), and the baselines the paper compares against, sharing the
+// hierarchy, pyramids, neighbourhoods and search (only what differs is written per method).
 #pragma once
 
 #include <cstdint>
@@ -13,10 +14,30 @@
 namespace surftex {
 
 enum class Method {
-  kPaper,  ///< inverse-Laplacian initialisation + one pass of count-penalised matching
+  /// The paper: level 0 from random values, level k > 0 from one inverse-Laplacian step
+  /// (Eq. 9); one pass of count-penalised single-level matching per level; the matched face's
+  /// four Laplacian children are copied (turned by the matched rotation).
+  kPaper,
+  /// The paper's pipeline with the penalty off: sampling with replacement (Efros & Leung).
+  kGreedy,
+  /// Each analysis face used at most once per level while unused ones remain (section 5.1's
+  /// speckling case): infinite penalty above the least count.
+  kNoReplacement,
+  /// The paper's penalised matching with Wei & Levoy's initialisation: every level starts
+  /// from random analysis values of that level, no Laplacian step (isolates claim (b)).
+  kRandomInit,
+  /// Wei & Levoy 2001 on surfaces (section 2.2): per level, random initialisation, one pass of
+  /// two-level matching (level k and the parents at level k-1), one pass of single-level
+  /// matching, greedy (sampling with replacement).
+  kWeiLevoy,
+  /// No synthesis: the sample tiled along the three axis projections and blended by the face
+  /// normal (what artists use instead). The sample's texel matches a finest face, as in
+  /// synthesis.
+  kTriplanar,
 };
-Method parse_method(const std::string& name);
+Method parse_method(const std::string& name);  ///< paper, greedy, no-replacement, random-init, wei-levoy, triplanar
 std::string to_string(Method m);
+const std::vector<std::string>& method_names();
 
 struct ProgressEvent {
   int level = 0, levels = 0;
@@ -27,7 +48,7 @@ using ProgressCallback = std::function<void(const ProgressEvent&)>;
 
 struct SynthesisOptions {
   Method method = Method::kPaper;
-  /// Matching passes per level (the paper: one).
+  /// Matching passes per level (the paper: one). Wei & Levoy's two passes are its own.
   int passes = 1;
   /// The count penalty multiplies the Euclidean distance by base^(c[j] - c_min); 1 turns it off.
   double penalty_base = 2.0;
@@ -38,11 +59,14 @@ struct SynthesisOptions {
   std::int64_t progress_every = 2048;
   /// Keep per-level choices and counts in the result (for `eval` reuse statistics).
   bool keep_choices = true;
+  /// Triplanar only: exponent of the normal blend weights |n_axis|^sharpness.
+  double triplanar_sharpness = 4.0;
 };
 
 struct LevelRecord {
   std::vector<std::int64_t> choice;   ///< chosen candidate per synthesis face (last pass)
-  std::vector<std::uint32_t> counts;  ///< times each candidate was chosen (all passes)
+  std::vector<std::uint32_t> counts;  ///< times each candidate was chosen (last pass)
+  std::size_t candidates = 0;         ///< candidates of the last pass
   double seconds = 0;
 };
 

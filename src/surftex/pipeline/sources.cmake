@@ -1,0 +1,3 @@
+list(APPEND SURFTEX_SOURCES
+  src/surftex/pipeline/job.cpp
+)
