@@ -20,3 +20,6 @@ surftex_test(test_image test_image.cpp)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
 target_link_libraries(test_image PRIVATE PNG::PNG JPEG::JPEG)
+surftex_test(test_mesh_io test_mesh_io.cpp)
+# The test writes its format copies with independent writers: assimp's exporters, CGAL's PLY/OFF.
+target_link_libraries(test_mesh_io PRIVATE assimp::assimp)

@@ -49,4 +49,25 @@ MeshData read_mesh_file(const std::string& path, MeshReadReport* report = nullpt
 /// mesh with outward-facing closed components. Throws TopologyError when it cannot be repaired.
 TriMesh load_mesh(const std::string& path, const MeshReadOptions& options = {}, MeshReadReport* report = nullptr);
 
+/// load_mesh that keeps the per-face colours (filtered along with the faces by the repair).
+MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options = {},
+                        MeshReadReport* report = nullptr);
+
+// Which reader does what (measured on Debian 12: assimp 5.2.5, CGAL 5.5):
+//  - OBJ, STL (ascii and binary), glTF, GLB: assimp (aiProcess_Triangulate | SortByPType |
+//    ValidateDataStructure; points and lines are ignored with a warning; node transforms are
+//    applied and all meshes merged). aiProcess_JoinIdenticalVertices is not used: it compares
+//    normals too (STL stays unwelded) and merged a NaN vertex into a finite one, hiding it;
+//    weld_duplicate_vertices (repair.h) welds exact positions instead.
+//  - PLY and OFF: CGAL's polygon-soup readers. assimp 5.2.5 ignores PLY face colours, crashes
+//    (SIGSEGV) on a truncated binary PLY, and clamps out-of-range OFF indices silently; CGAL
+//    reads face colours and refuses short data. Polygons are fan-triangulated (exact for
+//    convex polygons), a face colour going to each of its triangles.
+// Guards added before the libraries run: binary STL size = 84 + 50 * count; ascii STL ends
+// with `endsolid`; GLB length field <= file size; OFF counts fit the file size, polygon sizes
+// fit the file; PLY list counts must be 8- or 16-bit (CGAL resizes to a 32-bit count before
+// reading, so a corrupt count could allocate gigabytes); an OBJ whose last line is cut inside
+// a `v` or `f` record is refused. An OBJ cut exactly at a line end cannot be told apart from a
+// complete file and is read.
+
 }  // namespace surftex

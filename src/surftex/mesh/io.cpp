@@ -1,0 +1,440 @@
+// Mesh readers: assimp for OBJ/STL/glTF/GLB, CGAL's polygon-soup readers for PLY/OFF (see the
+// note in io.h for why), with cheap pre-checks that catch truncation the libraries miss or
+// that would make them allocate absurd amounts. No parsing of mesh data is done here.
+#include "surftex/mesh/io.h"
+
+#include <assimp/Importer.hpp>
+#include <assimp/config.h>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <CGAL/IO/OFF.h>
+#include <CGAL/IO/PLY.h>
+#include <CGAL/Simple_cartesian.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <new>
+#include <sstream>
+#include <utility>
+
+#include "surftex/core/error.h"
+#include "surftex/mesh/repair.h"
+
+namespace surftex {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Colour = std::array<std::uint8_t, 3>;
+using CgalPoint = CGAL::Simple_cartesian<double>::Point_3;
+
+[[noreturn]] void fail(const std::string& path, const std::string& problem, const std::string& todo) {
+  throw FormatError("mesh file '" + path + "': " + problem + "; " + todo);
+}
+
+/// One line, bounded: library messages may hold newlines.
+std::string one_line(std::string s) {
+  for (char& c : s)
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+  if (s.size() > 200) s = s.substr(0, 200) + "...";
+  return s;
+}
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+/// Bytes [offset, offset + n) of the file (fewer at its end).
+std::string read_bytes(const std::string& path, std::uintmax_t offset, std::size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+  in.seekg(static_cast<std::streamoff>(offset));
+  std::string buf(n, '\0');
+  in.read(buf.data(), static_cast<std::streamsize>(n));
+  buf.resize(static_cast<std::size_t>(in.gcount()));
+  return buf;
+}
+
+/// Triangles from any reader, before welding.
+struct Soup {
+  std::vector<Vec3> positions;
+  std::vector<std::array<Index, 3>> triangles;
+  std::vector<Colour> colours;  // per triangle, or empty
+  std::size_t skipped = 0;      // points, lines, polygons with fewer than 3 vertices
+};
+
+Index checked_index(const std::string& path, std::size_t n, const char* what) {
+  if (n > static_cast<std::size_t>(std::numeric_limits<Index>::max() / 4))
+    fail(path, "too many " + std::string(what) + " (" + std::to_string(n) + ")",
+         "split the mesh; surftex indexes with 32-bit integers");
+  return static_cast<Index>(n);
+}
+
+/// Fan-triangulates polygon soups (PLY, OFF), checking indices and copying face colours.
+template <class Polygons>
+void add_polygons(const std::string& path, const Polygons& polygons, const std::vector<CGAL::IO::Color>& colours,
+                  Soup& soup) {
+  const std::size_t nv = soup.positions.size();
+  const bool coloured = !colours.empty() && colours.size() == polygons.size();
+  for (std::size_t f = 0; f < polygons.size(); ++f) {
+    const auto& poly = polygons[f];
+    for (std::size_t k = 0; k < poly.size(); ++k)
+      if (static_cast<std::size_t>(poly[k]) >= nv)
+        fail(path, "face " + std::to_string(f) + " refers to vertex " + std::to_string(poly[k]) + " but there are only " +
+                       std::to_string(nv) + " vertices (indices out of range)",
+             "the file is corrupt: re-export it");
+    if (poly.size() < 3) {
+      ++soup.skipped;
+      continue;
+    }
+    for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
+      soup.triangles.push_back({static_cast<Index>(poly[0]), static_cast<Index>(poly[k]), static_cast<Index>(poly[k + 1])});
+      if (coloured) soup.colours.push_back({colours[f].red(), colours[f].green(), colours[f].blue()});
+    }
+  }
+}
+
+void add_points(const std::string& path, const std::vector<CgalPoint>& points, Soup& soup) {
+  checked_index(path, points.size(), "vertices");
+  soup.positions.reserve(points.size());
+  for (const auto& p : points) soup.positions.emplace_back(p.x(), p.y(), p.z());
+}
+
+// ---- PLY (CGAL) ------------------------------------------------------------------------------
+
+void read_ply(const std::string& path, Soup& soup) {
+  const std::string head = read_bytes(path, 0, 1 << 16);
+  if (head.rfind("ply", 0) != 0)
+    fail(path, "does not start with 'ply' (not a PLY file, or garbage)", "check the file or its extension");
+  const std::size_t end = head.find("end_header");
+  if (end == std::string::npos)
+    fail(path, "no 'end_header' in the first 64 KiB (header cut off or not a PLY file)", "re-export the file");
+  // CGAL resizes a list to its count before reading its items: refuse 32-bit counts.
+  std::istringstream header(head.substr(0, end));
+  std::string line;
+  while (std::getline(header, line)) {
+    std::istringstream tok(line);
+    std::string word, kind, count_type;
+    tok >> word >> kind >> count_type;
+    if (word == "property" && kind == "list") {
+      static const char* small[] = {"char", "uchar", "int8", "uint8", "short", "ushort", "int16", "uint16"};
+      if (std::none_of(std::begin(small), std::end(small), [&](const char* t) { return count_type == t; }))
+        fail(path, "list property with count type '" + count_type + "' (only 8- and 16-bit counts are read)",
+             "re-save the PLY with 'property list uchar int vertex_indices'");
+    }
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+  CGAL::IO::set_mode(in, CGAL::IO::BINARY);
+  std::vector<CgalPoint> points;
+  std::vector<std::vector<std::size_t>> polygons;
+  std::vector<CGAL::IO::Color> face_colours, vertex_colours;
+  bool ok = false;
+  try {
+    ok = CGAL::IO::read_PLY(in, points, polygons, face_colours, vertex_colours, false);
+  } catch (const std::bad_alloc&) {
+    fail(path, "PLY data asks for more memory than available (corrupt counts)", "re-export the file");
+  } catch (const std::exception& e) {
+    fail(path, "PLY reader failed: " + one_line(e.what()), "re-export the file");
+  }
+  if (!ok)
+    fail(path,
+         "PLY data is truncated or malformed (stopped after " + std::to_string(points.size()) + " vertices and " +
+             std::to_string(polygons.size()) + " faces; needs 'vertex' x y z and a 'face' vertex_indices list of int/uint)",
+         "re-export the file");
+  add_points(path, points, soup);
+  add_polygons(path, polygons, face_colours, soup);
+}
+
+// ---- OFF (CGAL) ------------------------------------------------------------------------------
+
+// CGAL's OFF reader resizes each polygon to the count it reads from the file: this polygon type
+// refuses counts that the file cannot hold, instead of allocating them.
+thread_local std::size_t t_max_polygon = 0;
+struct PolygonTooLarge {
+  std::size_t n;
+};
+struct BoundedPolygon {
+  using value_type = std::size_t;
+  std::vector<std::size_t> v;
+  void resize(std::size_t n) {
+    if (n > t_max_polygon) throw PolygonTooLarge{n};
+    v.resize(n);
+  }
+  std::size_t size() const { return v.size(); }
+  std::size_t& operator[](std::size_t i) { return v[i]; }
+  const std::size_t& operator[](std::size_t i) const { return v[i]; }
+  auto begin() const { return v.begin(); }
+  auto end() const { return v.end(); }
+};
+
+void read_off(const std::string& path, std::uintmax_t file_size, Soup& soup) {
+  {
+    std::ifstream hin(path, std::ios::binary);
+    if (!hin) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+    CGAL::File_scanner_OFF scanner(hin, false);
+    if (hin.fail()) fail(path, "no valid OFF header (\"OFF\", then vertex, face and edge counts)", "check the file");
+    // Each vertex takes at least 6 bytes ("0 0 0\n"), each face at least 8 ("3 0 1 2\n").
+    const double need = 6.0 * static_cast<double>(scanner.size_of_vertices()) +
+                        8.0 * static_cast<double>(scanner.size_of_facets());
+    if (need > static_cast<double>(file_size))
+      fail(path,
+           "header announces " + std::to_string(scanner.size_of_vertices()) + " vertices and " +
+               std::to_string(scanner.size_of_facets()) + " faces, more than its " + std::to_string(file_size) +
+               " bytes can hold (truncated, or a wrong header)",
+           "re-export the file");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+  std::vector<CgalPoint> points;
+  std::vector<BoundedPolygon> polygons;
+  t_max_polygon = static_cast<std::size_t>(file_size / 2);
+  bool ok = false;
+  try {
+    ok = CGAL::IO::read_OFF(in, points, polygons, CGAL::parameters::verbose(false));
+  } catch (const PolygonTooLarge& e) {
+    fail(path, "a face claims " + std::to_string(e.n) + " vertices, more than the file can hold", "the file is corrupt");
+  } catch (const std::bad_alloc&) {
+    fail(path, "OFF data asks for more memory than available (corrupt counts)", "re-export the file");
+  } catch (const std::exception& e) {
+    fail(path, "OFF reader failed: " + one_line(e.what()), "re-export the file");
+  }
+  if (!ok)
+    fail(path,
+         "OFF data is truncated or malformed (fewer vertices or faces than the header says, a bad number, "
+         "or an index out of range)",
+         "re-export the file");
+  add_points(path, points, soup);
+  add_polygons(path, polygons, {}, soup);
+}
+
+// ---- assimp (OBJ, STL, glTF, GLB) ----------------------------------------------------------
+
+std::vector<std::string> split_ws(const std::string& s) {
+  std::vector<std::string> out;
+  std::istringstream in(s);
+  std::string t;
+  while (in >> t) out.push_back(t);
+  return out;
+}
+
+bool full_number(const std::string& t) {
+  char* end = nullptr;
+  std::strtod(t.c_str(), &end);
+  return end != t.c_str() && *end == '\0';
+}
+
+/// A file cut in the middle of a line leaves a last line without newline: refuse it when it is
+/// a vertex or face record that is visibly incomplete.
+void check_obj_tail(const std::string& path, std::uintmax_t size) {
+  const std::size_t n = static_cast<std::size_t>(std::min<std::uintmax_t>(size, 4096));
+  const std::string tail = read_bytes(path, size - n, n);
+  if (tail.empty() || tail.back() == '\n' || tail.back() == '\r') return;
+  const std::size_t nl = tail.find_last_of('\n');
+  if (nl == std::string::npos && n < size) return;  // a last line longer than 4 KiB: leave it to assimp
+  const std::vector<std::string> tok = split_ws(nl == std::string::npos ? tail : tail.substr(nl + 1));
+  if (tok.empty()) return;
+  bool complete = true;
+  if (tok[0] == "v") {
+    complete = tok.size() >= 4 && full_number(tok[1]) && full_number(tok[2]) && full_number(tok[3]);
+  } else if (tok[0] == "f") {
+    complete = tok.size() >= 4;
+    for (std::size_t k = 1; k < tok.size() && complete; ++k) {
+      const std::string& t = tok[k];
+      complete = !t.empty() && t.back() != '/' && (std::isdigit(static_cast<unsigned char>(t[0])) || t[0] == '-');
+    }
+  }
+  if (!complete)
+    fail(path, "the last line ('" + one_line(tok[0]) + "' record) is incomplete: the file was cut off",
+         "re-export or re-download the file");
+}
+
+void check_stl(const std::string& path, std::uintmax_t size) {
+  const std::string head = read_bytes(path, 0, 84);
+  std::size_t p = 0;
+  while (p < head.size() && std::isspace(static_cast<unsigned char>(head[p]))) ++p;
+  const bool says_solid = lower(head.substr(p, 5)) == "solid";
+  if (head.size() == 84) {
+    std::uint32_t count = 0;
+    std::memcpy(&count, head.data() + 80, 4);  // little-endian on every platform we build for
+    const std::uintmax_t need = 84 + 50 * static_cast<std::uintmax_t>(count);
+    if (need == size) return;  // binary (even when its header starts with "solid")
+    if (!says_solid) {
+      if (need < size) return;  // binary with trailing bytes: assimp reads the counted triangles
+      fail(path,
+           "binary STL header announces " + std::to_string(count) + " triangles (" + std::to_string(need) +
+               " bytes) but the file has " + std::to_string(size) + " bytes (truncated, or not an STL file)",
+           "re-export the file");
+    }
+  } else if (!says_solid) {
+    fail(path, "too short for a binary STL (" + std::to_string(size) + " bytes) and not an ascii one",
+         "check the file");
+  }
+  const std::size_t n = static_cast<std::size_t>(std::min<std::uintmax_t>(size, 1024));
+  if (lower(read_bytes(path, size - n, n)).find("endsolid") == std::string::npos)
+    fail(path, "ascii STL without a final 'endsolid' (the file was cut off)", "re-export the file");
+}
+
+void check_glb(const std::string& path, std::uintmax_t size) {
+  const std::string head = read_bytes(path, 0, 12);
+  if (head.size() < 12 || head.compare(0, 4, "glTF") != 0) {
+    fail(path, "no 'glTF' magic at the start (not a binary glTF)", "check the file or its extension");
+  }
+  std::uint32_t length = 0;
+  std::memcpy(&length, head.data() + 8, 4);
+  if (length > size)
+    fail(path,
+         "GLB header announces " + std::to_string(length) + " bytes but the file has " + std::to_string(size) +
+             " (truncated)",
+         "re-export the file");
+}
+
+void read_with_assimp(const std::string& path, const std::string& format, Soup& soup) {
+  Assimp::Importer importer;
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene = nullptr;
+  try {
+    scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  } catch (const std::exception& e) {
+    fail(path, "assimp failed: " + one_line(e.what()), "check that the file is a valid " + format + " file");
+  }
+  if (!scene && std::string(importer.GetErrorString()).find("No meshes remaining") != std::string::npos)
+    fail(path, "no triangles (only points or lines)", "the file must hold a surface");
+  if (!scene)
+    fail(path, "cannot be read as " + format + " (assimp: " + one_line(importer.GetErrorString()) + ")",
+         "check that the file is a valid " + format + " file, or re-export it");
+
+  // Walk the node tree, applying each node's accumulated transform to its meshes.
+  std::vector<std::pair<const aiNode*, aiMatrix4x4>> stack;
+  if (scene->mRootNode) stack.emplace_back(scene->mRootNode, scene->mRootNode->mTransformation);
+  std::size_t visited = 0;
+  bool any_mesh_placed = false;
+  auto add_mesh = [&](const aiMesh* mesh, const aiMatrix4x4& m) {
+    const std::size_t base = soup.positions.size();
+    checked_index(path, base + mesh->mNumVertices, "vertices");
+    for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
+      const aiVector3D p = m * mesh->mVertices[v];
+      soup.positions.emplace_back(p.x, p.y, p.z);
+    }
+    const bool mirrored = m.Determinant() < 0;  // a mirroring transform reverses orientation
+    for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+      const aiFace& face = mesh->mFaces[f];
+      if (face.mNumIndices != 3) {
+        ++soup.skipped;
+        continue;
+      }
+      std::array<Index, 3> t{};
+      for (int k = 0; k < 3; ++k) {
+        if (face.mIndices[k] >= mesh->mNumVertices)
+          fail(path, "a face index is out of range", "the file is corrupt: re-export it");
+        t[k] = static_cast<Index>(base + face.mIndices[k]);
+      }
+      if (mirrored) std::swap(t[1], t[2]);
+      soup.triangles.push_back(t);
+    }
+  };
+  while (!stack.empty()) {
+    auto [node, m] = stack.back();
+    stack.pop_back();
+    if (++visited > 1000000) fail(path, "more than a million scene nodes", "the file is corrupt or far too complex");
+    for (unsigned k = 0; k < node->mNumMeshes; ++k)
+      if (node->mMeshes[k] < scene->mNumMeshes) {
+        add_mesh(scene->mMeshes[node->mMeshes[k]], m);
+        any_mesh_placed = true;
+      }
+    for (unsigned c = 0; c < node->mNumChildren; ++c)
+      if (node->mChildren[c]) stack.emplace_back(node->mChildren[c], m * node->mChildren[c]->mTransformation);
+  }
+  if (!any_mesh_placed)  // no node references a mesh: take them as they are
+    for (unsigned k = 0; k < scene->mNumMeshes; ++k) add_mesh(scene->mMeshes[k], aiMatrix4x4());
+}
+
+}  // namespace
+
+MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
+  MeshReadReport local;
+  MeshReadReport& r = report ? *report : local;
+  r = MeshReadReport{};
+
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec || !fs::exists(st)) throw IoError("mesh file '" + path + "' does not exist; check the path");
+  if (fs::is_directory(st)) throw IoError("mesh file '" + path + "' is a directory; give the path of a mesh file");
+  const std::uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw IoError("mesh file '" + path + "': cannot read its size (" + ec.message() + "); check the file");
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+  }
+
+  const std::string ext = lower(fs::path(path).extension().string());
+  static const char* known[] = {".obj", ".ply", ".off", ".stl", ".gltf", ".glb"};
+  if (std::none_of(std::begin(known), std::end(known), [&](const char* k) { return ext == k; }))
+    fail(path, "unknown extension '" + ext + "'", "use .obj, .ply, .off, .stl, .gltf or .glb");
+  r.format = ext.substr(1);
+  if (size == 0) fail(path, "the file is empty", "re-export it");
+
+  Soup soup;
+  if (r.format == "ply") {
+    read_ply(path, soup);
+  } else if (r.format == "off") {
+    read_off(path, size, soup);
+  } else {
+    if (r.format == "obj") check_obj_tail(path, size);
+    if (r.format == "stl") check_stl(path, size);
+    if (r.format == "glb") check_glb(path, size);
+    static const std::pair<const char*, const char*> names[] = {
+        {"obj", "Wavefront OBJ"}, {"stl", "STL"}, {"gltf", "glTF"}, {"glb", "GLB"}};
+    std::string name = r.format;
+    for (const auto& [k, v] : names)
+      if (r.format == k) name = v;
+    read_with_assimp(path, name, soup);
+  }
+
+  for (std::size_t v = 0; v < soup.positions.size(); ++v) {
+    const Vec3& p = soup.positions[v];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+      fail(path, "vertex " + std::to_string(v) + " has a NaN or infinite coordinate", "fix or re-export the file");
+  }
+  if (soup.triangles.empty())
+    fail(path, "no triangles (" + std::to_string(soup.positions.size()) + " vertices, no faces)",
+         "the file must hold a surface, not only points or lines");
+  if (soup.skipped > 0)
+    r.warnings.push_back("ignored " + std::to_string(soup.skipped) + " points, lines or faces with fewer than 3 vertices");
+
+  MeshData data;
+  data.mesh.positions = std::move(soup.positions);
+  data.mesh.faces = std::move(soup.triangles);
+  data.face_colours = std::move(soup.colours);
+  r.raw_vertices = checked_index(path, data.mesh.positions.size(), "vertices");
+  r.raw_faces = checked_index(path, data.mesh.faces.size(), "faces");
+  r.welded_vertices = weld_duplicate_vertices(data.mesh);
+  return data;
+}
+
+MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options, MeshReadReport* report) {
+  MeshReadReport local;
+  MeshReadReport& r = report ? *report : local;
+  MeshData data = read_mesh_file(path, &r);
+  try {
+    repair_mesh(data.mesh, &data.face_colours, options, &r);
+    Connectivity check(data.mesh);  // the contract of the result; throws if repair missed a case
+  } catch (const TopologyError& e) {
+    throw TopologyError("mesh file '" + path + "': " + e.what());
+  }
+  return data;
+}
+
+TriMesh load_mesh(const std::string& path, const MeshReadOptions& options, MeshReadReport* report) {
+  return load_mesh_data(path, options, report).mesh;
+}
+
+}  // namespace surftex
