@@ -23,3 +23,5 @@ target_link_libraries(test_image PRIVATE PNG::PNG JPEG::JPEG)
 surftex_test(test_mesh_io test_mesh_io.cpp)
 # The test writes its format copies with independent writers: assimp's exporters, CGAL's PLY/OFF.
 target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
+surftex_test(test_export test_export.cpp)
+target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written

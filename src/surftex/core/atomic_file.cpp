@@ -23,7 +23,9 @@ std::string errno_text(int e) { return std::strerror(e); }
 fs::path create_temp_beside(const fs::path& target, const std::string& path_for_messages) {
   static std::atomic<unsigned> counter{0};
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  const std::string stem = "." + target.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-";
+  std::string stem = ".";  // built step by step: g++ 12 gives a false -Wrestrict on "." + string
+  stem += target.filename().string();
+  stem += ".tmp-" + std::to_string(::getpid()) + "-";
   for (int attempt = 0; attempt < 100; ++attempt) {
     const fs::path tmp = dir / (stem + std::to_string(counter.fetch_add(1)));
     const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);

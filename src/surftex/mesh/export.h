@@ -1,0 +1,46 @@
+// Writing coloured meshes for people to open: binary PLY (MeshLab) and glTF 2.0 binary (GLB:
+// Blender, three.js, any glTF viewer). Both carry one colour per face, the synthesised signal.
+//
+// Both writers are atomic (core/atomic_file.h): a failure never leaves a half-written file or
+// replaces a good one.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "surftex/core/types.h"
+#include "surftex/mesh/trimesh.h"
+
+namespace surftex {
+
+/// One 8-bit colour per face, in the encoding of the sample image (sRGB for PNG/JPEG samples).
+using FaceColours = std::vector<std::array<std::uint8_t, 3>>;
+
+/// A face signal (channels in [0, 1]) as 8-bit colours: clamped to [0, 1], then rounded
+/// (v * 255 + 0.5, truncated). NaN becomes 0.
+FaceColours to_face_colours(const FaceSignal& signal);
+
+/// Writes `mesh` as binary little-endian PLY: vertices `float x y z` (positions rounded to
+/// float), faces `list uchar int vertex_indices` followed by `uchar red green blue`, one colour
+/// per face. MeshLab shows the face colours; Blender's PLY importer reads the geometry but only
+/// per-vertex colours, so for Blender use write_glb.
+/// \throw InvalidArgument face_colours.size() != mesh.num_faces(), a face index out of range,
+///                        or a position that is not finite in float.
+/// \throw IoError         the directory does not exist or is not writable, or the write fails.
+void write_ply(const std::string& path, const TriMesh& mesh, const FaceColours& face_colours);
+
+/// Writes `mesh` as glTF 2.0 binary (.glb) through tinygltf: one scene, one node, one mesh with
+/// one triangle primitive, and one material (metallic 0, roughness 0.8, single-sided).
+/// Faces are unwelded (three vertices per face, no index buffer) so that the colour and the
+/// normal stay constant over each face. Attributes, all float: POSITION (with min/max),
+/// NORMAL (the flat face normal; +Z for a degenerate face, which has none), and COLOR_0 (VEC3).
+/// glTF defines COLOR_0 as linear, so the 8-bit colours are taken as sRGB and decoded to linear
+/// floats (exactly invertible: re-encoding and rounding gives the bytes back).
+/// \throw InvalidArgument as write_ply, and an empty mesh (glTF has no empty accessors), or a
+///                        mesh too large for a GLB (total length over 4 GiB).
+/// \throw IoError         as write_ply.
+void write_glb(const std::string& path, const TriMesh& mesh, const FaceColours& face_colours);
+
+}  // namespace surftex

@@ -1,0 +1,3 @@
+list(APPEND SURFTEX_SOURCES
+  src/surftex/render/render.cpp
+)
