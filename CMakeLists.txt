@@ -43,7 +43,7 @@ endif()
 target_compile_definitions(surftex PUBLIC SURFTEX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(surftex
   PUBLIC OpenMP::OpenMP_CXX Threads::Threads
-  PRIVATE assimp::assimp PkgConfig::STB PkgConfig::OSMESA nlohmann_json::nlohmann_json)
+  PRIVATE assimp::assimp PkgConfig::STB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 # CGAL (and its -frounding-math) only reaches the one translation unit that remeshes:
 # rooms list such files in SURFTEX_CGAL_SOURCES.
 if(SURFTEX_CGAL_SOURCES)

@@ -1,0 +1,181 @@
+// The command-line tool end to end: good runs, determinism, and every kind of bad input.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "surftex/mesh/io.h"
+#include "test_util.h"
+
+using namespace surftex;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Outcome {
+  int code;
+  std::string err;
+  std::string out;
+};
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+Outcome run(const std::string& args, const test::TempDir& dir) {
+  const std::string out = dir.file("stdout.txt"), err = dir.file("stderr.txt");
+  const std::string cmd = std::string(SURFTEX_CLI) + " " + args + " >" + quote(out) + " 2>" + quote(err) + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  auto slurp = [](const std::string& p) {
+    std::ifstream f(p);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+  };
+  const int code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  Outcome o{code, slurp(err), slurp(out)};
+  fs::remove(out);
+  fs::remove(err);
+  return o;
+}
+
+std::string bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::size_t files_in(const test::TempDir& d) {
+  std::size_t n = 0;
+  for (auto& e : fs::directory_iterator(d.path())) n += e.is_regular_file();
+  return n;
+}
+
+const std::string kSample = test::shared_data("textures/granite.png");
+
+// A failed command: non-zero exit, one line on stderr naming the problem, no file written.
+void expect_refusal(const std::string& args, const std::string& needle) {
+  test::TempDir d;
+  const Outcome o = run(args, d);
+  EXPECT_NE(o.code, 0) << args;
+  EXPECT_LT(o.code, 128) << "crashed: " << args;
+  EXPECT_NE(o.err.find("error"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << o.err;
+  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+  EXPECT_EQ(files_in(d), 0u) << args;
+}
+
+}  // namespace
+
+TEST(Cli, HelpAndVersion) {
+  test::TempDir d;
+  Outcome o = run("--help", d);
+  EXPECT_EQ(o.code, 0);
+  EXPECT_NE(o.out.find("synth"), std::string::npos);
+  o = run("--version", d);
+  EXPECT_EQ(o.code, 0);
+  EXPECT_NE(o.out.find("surftex "), std::string::npos);
+  o = run("synth --help", d);
+  EXPECT_EQ(o.code, 0);
+  EXPECT_NE(o.out.find("--sample"), std::string::npos);
+}
+
+TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
+  test::TempDir d;
+  const std::string a = d.file("a.png"), b = d.file("b.png"), ply = d.file("a.ply"), glb = d.file("a.glb"), js = d.file("a.json");
+  const std::string common = "synth --sample " + quote(kSample) + " --plane 24 --levels 3 --seed 5 --quiet";
+  Outcome o = run(common + " --out " + quote(a) + " --out " + quote(ply) + " --out " + quote(glb) + " --stats " + quote(js), d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_TRUE(o.err.empty()) << o.err;  // --quiet
+  o = run(common + " --out " + quote(b), d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(bytes(a), bytes(b));
+  o = run("synth --sample " + quote(kSample) + " --plane 24 --levels 3 --seed 6 --quiet --out " + quote(b), d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(bytes(a), bytes(b));
+  const auto j = nlohmann::json::parse(bytes(js));
+  for (const char* key : {"levels", "faces_per_level", "analysis_faces_per_level", "seconds", "histogram_w1", "seed", "method"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  for (const char* key : {"load", "remesh", "analysis", "synthesis", "write", "total"}) EXPECT_TRUE(j["seconds"].contains(key)) << key;
+  EXPECT_EQ(j["levels"], 3);
+  EXPECT_EQ(j["seed"], 5);
+  EXPECT_EQ(j["method"], "paper");
+  const MeshData m = read_mesh_file(ply);
+  EXPECT_EQ(m.mesh.num_faces(), j["faces_per_level"][2].get<int>());
+  EXPECT_EQ(m.face_colours.size(), static_cast<std::size_t>(m.mesh.num_faces()));
+}
+
+TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {
+  test::TempDir d;
+  const std::string ply = d.file("s.ply"), png = d.file("s.png"), js = d.file("s.json");
+  const Outcome o = run("synth --sample " + quote(kSample) + " --mesh " + quote(test::shared_data("meshes/sphere.obj")) +
+                            " --faces 3000 --levels 3 --out " + quote(ply) + " --out " + quote(png) + " --stats " + quote(js),
+                        d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.err.find("level 3/3"), std::string::npos) << o.err;  // progress, one line per level
+  const auto j = nlohmann::json::parse(bytes(js));
+  const int base = j["faces_per_level"][0].get<int>();
+  const MeshData m = read_mesh_file(ply);
+  EXPECT_EQ(m.mesh.num_faces(), 16 * base);
+  EXPECT_EQ(m.face_colours.size(), static_cast<std::size_t>(m.mesh.num_faces()));
+  EXPECT_GT(fs::file_size(png), 10000u);
+}
+
+TEST(Cli, BadInputIsRefusedCleanly) {
+  test::TempDir d;
+  const std::string out = " --out " + quote(d.file("x.png"));
+  const std::string plane = " --plane 16 --levels 2";
+  expect_refusal("synth --sample /nonexistent/sample.png" + plane + out, "/nonexistent/sample.png");
+  const std::string garbage = d.file("garbage.png");
+  std::ofstream(garbage) << "this is not an image";
+  expect_refusal("synth --sample " + quote(garbage) + plane + out, "garbage.png");
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh /nonexistent/m.obj" + out, "/nonexistent/m.obj");
+  const std::string bad_mesh = d.file("bad.obj");
+  std::ofstream(bad_mesh) << "v 0 0 0\nv 1 0\nf 1 2 9\n";
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(bad_mesh) + out, "bad.obj");
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(bad_mesh) + plane + out, "excludes");
+  expect_refusal("synth --sample " + quote(kSample) + out, "--mesh");
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --out " + quote(d.file("x.xyz")), "x.xyz");
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --out /nonexistent/dir/x.png", "/nonexistent/dir");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --levels 0" + out, "levels");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --levels abc" + out, "levels");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane -5" + out, "plane");
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(test::shared_data("meshes/sphere.obj")) + " --faces -3" + out, "faces");
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --method magic" + out, "magic");
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --search psychic" + out, "psychic");
+  expect_refusal("synth --sample " + quote(kSample) + plane + out + " --stats " + quote(d.file("s.txt")), "json");
+  expect_refusal("frobnicate", "frobnicate");
+  expect_refusal("info /nonexistent/m.obj", "/nonexistent/m.obj");
+}
+
+TEST(Cli, FailedRunKeepsExistingOutput) {
+  test::TempDir d;
+  const std::string target = d.file("keep.png");
+  std::ofstream(target) << "precious";
+  const std::string garbage = d.file("garbage.jpg");
+  std::ofstream(garbage) << "\xff\xd8\xff not really";
+  const Outcome o = run("synth --sample " + quote(garbage) + " --plane 16 --levels 2 --out " + quote(target), d);
+  EXPECT_NE(o.code, 0);
+  EXPECT_EQ(bytes(target), "precious");
+  EXPECT_EQ(files_in(d), 2u);  // the two files made above, no temporaries
+}
+
+TEST(Cli, InfoJsonHasTheIssueKeys) {
+  test::TempDir d;
+  const Outcome o = run("info " + quote(test::shared_data("meshes/torus_knot.obj")) + " --faces 8000 --levels 2 --json", d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto j = nlohmann::json::parse(o.out);
+  for (const char* part : {"input", "remeshed"}) {
+    ASSERT_TRUE(j.contains(part)) << part;
+    for (const char* key : {"vertices", "faces", "components", "boundary_loops", "genus", "manifold", "valence_histogram",
+                            "odd_valence", "coloring_conflicts", "min_angle_deg", "edge_length_cv", "area_cv", "seconds"})
+      EXPECT_TRUE(j[part].contains(key)) << part << "." << key;
+  }
+  EXPECT_EQ(j["input"]["genus"], 1);
+  EXPECT_EQ(j["remeshed"]["genus"], 1);
+  const int f = j["remeshed"]["faces"].get<int>();
+  EXPECT_NEAR(f, 2000, 200);  // 8000 / 4^(2-1)
+}

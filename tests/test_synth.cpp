@@ -1,0 +1,176 @@
+// The paper's synthesis (section 5) and its baselines, on planes and meshes.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <map>
+#include <set>
+
+#include "surftex/core/error.h"
+#include "surftex/eval/metrics.h"
+#include "surftex/exemplar/exemplar.h"
+#include "surftex/image/image.h"
+#include "surftex/synth/synthesize.h"
+#include "surftex/synth/targets.h"
+#include "test_util.h"
+
+using namespace surftex;
+
+namespace {
+
+struct Run {
+  Exemplar ex;
+  FaceHierarchy plane;
+  SynthesisResult result;
+};
+
+Image sample_of(const std::string& name, int& levels) {
+  std::vector<std::string> warnings;
+  return prepare_sample(load_image(test::shared_data("textures/" + name)), levels, warnings);
+}
+
+std::unique_ptr<Run> run_plane(const Image& sample, int levels, int n, SynthesisOptions opt) {
+  ExemplarOptions eo;
+  eo.levels = levels;
+  auto r = std::unique_ptr<Run>(new Run{Exemplar(sample, eo), plane_target(n, levels), {}});
+  const PyramidOps ops(r->plane);
+  r->result = synthesize(r->ex, r->plane, ops, opt);
+  return r;
+}
+
+double w1_of(const Run& r) {
+  std::vector<RGB> s;
+  for (int g = 0; g < r.ex.num_grids(); ++g) s.insert(s.end(), r.ex.pyramid(g).G.back().begin(), r.ex.pyramid(g).G.back().end());
+  return 255.0 * histogram_w1(r.result.G.back(), r.plane.finest().area, s, {});
+}
+
+}  // namespace
+
+TEST(Synthesis, ConstantSampleGivesConstantOutput) {
+  Image img(48, 48, RGB{0.2f, 0.5f, 0.7f});
+  for (Method m : {Method::kPaper, Method::kWeiLevoy, Method::kTriplanar}) {
+    SynthesisOptions opt;
+    opt.method = m;
+    const auto r = run_plane(img, 3, 24, opt);
+    for (const FaceSignal& G : r->result.G)
+      for (const RGB& v : G)
+        for (int c = 0; c < 3; ++c) ASSERT_NEAR(v[c], img.pixels[0][c], 1e-6) << to_string(m);
+  }
+}
+
+TEST(Synthesis, OutputStaysWithinSampleRange) {
+  int K = 3;
+  const Image s = sample_of("granite.png", K);
+  const auto r = run_plane(s, K, 40, SynthesisOptions{});
+  float lo[3] = {1, 1, 1}, hi[3] = {0, 0, 0};
+  for (const RGB& p : s.pixels)
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], p[c]), hi[c] = std::max(hi[c], p[c]);
+  for (const RGB& v : r->result.G.back())
+    for (int c = 0; c < 3; ++c) {
+      ASSERT_GE(v[c], lo[c] - 1e-5f);
+      ASSERT_LE(v[c], hi[c] + 1e-5f);
+    }
+}
+
+TEST(Synthesis, SameSeedSameOutputOtherSeedDifferent) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  SynthesisOptions opt;
+  opt.seed = 7;
+  const auto a = run_plane(s, K, 32, opt);
+  const auto b = run_plane(s, K, 32, opt);
+  opt.seed = 8;
+  const auto c = run_plane(s, K, 32, opt);
+  EXPECT_EQ(a->result.G.back(), b->result.G.back());
+  EXPECT_NE(a->result.G.back(), c->result.G.back());
+}
+
+TEST(Synthesis, PenaltyKeepsHistogramOnRealTextures) {
+  // Paper section 3.2: the count penalty keeps the sample's first-order statistics. It can
+  // only do so once the output has more faces than the sample has candidates (c_min > 0):
+  // a 64 x 64 plane from a 64 px sample (7,936 faces, 9,936 candidates) gave W1 5.8 on
+  // granite, a 128 x 128 one (30,208 faces) 2.9. So the planes here are 128 x 128.
+  for (const char* name : {"burlwood.png", "granite.png", "bark.png"}) {
+    int K = 4;
+    const Image s = sample_of(name, K);
+    ASSERT_EQ(K, 4);
+    const auto r = run_plane(s, K, 128, SynthesisOptions{});
+    ASSERT_GT(static_cast<std::size_t>(r->plane.finest().num_faces()), r->ex.candidates(K - 1).size());
+    const double w1 = w1_of(*r);
+    EXPECT_LE(w1, 4.0) << name;
+    RecordProperty(name, std::to_string(w1));
+  }
+}
+
+TEST(Synthesis, PenaltyBeatsGreedyOnHistogram) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  SynthesisOptions paper, greedy;
+  greedy.method = Method::kGreedy;
+  const double wp = w1_of(*run_plane(s, K, 64, paper));
+  const double wg = w1_of(*run_plane(s, K, 64, greedy));
+  EXPECT_LT(wp, wg);
+}
+
+TEST(Synthesis, EveryMethodGivesTheRequestedSizeAndDiffers) {
+  int K = 3;
+  const Image s = sample_of("granite.png", K);
+  std::map<std::string, FaceSignal> out;
+  for (const std::string& name : method_names()) {
+    SynthesisOptions opt;
+    opt.method = parse_method(name);
+    opt.seed = 3;
+    const auto r = run_plane(s, K, 32, opt);
+    ASSERT_EQ(r->result.G.size(), 3u);
+    for (int k = 0; k < K; ++k) ASSERT_EQ(r->result.G[k].size(), static_cast<std::size_t>(r->plane.level(k).num_faces()));
+    out[name] = r->result.G.back();
+  }
+  EXPECT_NE(out["paper"], out["greedy"]);
+  EXPECT_NE(out["paper"], out["wei-levoy"]);
+  EXPECT_NE(out["paper"], out["random-init"]);
+  EXPECT_NE(out["paper"], out["no-replacement"]);
+  EXPECT_NE(out["greedy"], out["wei-levoy"]);
+}
+
+TEST(Synthesis, NoReplacementUsesEachFaceOnce) {
+  int K = 3;
+  const Image s = sample_of("granite.png", K);
+  SynthesisOptions opt;
+  opt.method = Method::kNoReplacement;
+  // A 16 px plane has fewer faces at every level than the 64 px sample has candidates.
+  const auto r = run_plane(s, K, 16, opt);
+  for (int k = 0; k < K; ++k) {
+    ASSERT_LE(static_cast<std::size_t>(r->plane.level(k).num_faces()), r->ex.candidates(k).size()) << k;
+    const auto& counts = r->result.levels[k].counts;
+    EXPECT_LE(*std::max_element(counts.begin(), counts.end()), 1u) << "level " << k;
+    std::set<std::int64_t> distinct(r->result.levels[k].choice.begin(), r->result.levels[k].choice.end());
+    EXPECT_EQ(distinct.size(), r->result.levels[k].choice.size());
+  }
+}
+
+TEST(Synthesis, PrepareSampleMakesAnyImageValid) {
+  std::vector<std::string> warnings;
+  int K = 4;
+  const Image odd(100, 70, RGB{0.5f, 0.5f, 0.5f});
+  const Image s = prepare_sample(odd, K, warnings);
+  EXPECT_EQ(K, 4);
+  EXPECT_EQ(s.width, s.height);
+  EXPECT_EQ(s.width % 8, 0);
+  EXPECT_EQ(s.width, 72);  // 70 rounds to 9 * 8
+  EXPECT_EQ(warnings.size(), 2u);
+  // Too small for 4 levels: levels lowered, with a warning.
+  warnings.clear();
+  K = 4;
+  const Image small(14, 14, RGB{0, 0, 0});
+  const Image t = prepare_sample(small, K, warnings);
+  EXPECT_EQ(K, 3);
+  EXPECT_EQ(t.width, 16);  // 14 / 4 = 3.5 rounds to r = 4
+  // Too small even for one level: refused, naming the smallest size.
+  warnings.clear();
+  K = 2;
+  try {
+    prepare_sample(Image(2, 2), K, warnings, 2);
+    FAIL() << "expected a refusal";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("6 px"), std::string::npos) << e.what();
+  }
+}
