@@ -416,6 +416,21 @@ TEST(Formats, CutsAnywhereNeverCrash) {
   }
 }
 
+TEST(Formats, WrongContentForTheExtensionIsRefused) {
+  // Regression (fuzzing): a truncated ascii PLY named .gltf reached assimp's PLY loader through
+  // its content-sniffing fallback and abort()ed in aiProcess_Triangulate.
+  TempDir dir;
+  for (const std::string& path : write_copies(dir)) {
+    const std::string bytes = read_all(path);
+    const std::string own = path.substr(path.rfind('.'));
+    for (const char* ext : {".obj", ".ply", ".off", ".stl", ".gltf", ".glb"}) {
+      if (own == ext) continue;
+      write_all(dir.file(std::string("wrong") + ext), bytes.substr(0, bytes.size() / 2));
+      EXPECT_THROW(read_mesh_file(dir.file(std::string("wrong") + ext)), FormatError) << path << " as " << ext;
+    }
+  }
+}
+
 TEST(Formats, GarbageIsRefused) {
   TempDir dir;
   std::mt19937 rng(42);
@@ -471,6 +486,16 @@ TEST(Formats, BadValuesAreRefused) {
           "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
           "element face 1\nproperty list int int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n1000000000 0 1 2\n",
           "count type 'int'");
+  // Regressions (fuzzing): CGAL's header parser dereferenced a missing element (SIGSEGV).
+  refused("keyword.ply",
+          "ply\nformat binary_little_endian 1.0\nel]ment vertex 3\nproperty double x\nproperty double y\n"
+          "property double z\nend_header\n" + std::string(72, '\0'),
+          "PLY header line 3");
+  refused("noelement.ply",
+          "ply\nformat ascii 1.0\ncomment x\nproperty float x\nelement vertex 1\nend_header\n0\n",
+          "'property' before any 'element'");
+  refused("proptype.ply",
+          "ply\nformat ascii 1.0\nelement vertex 1\nproperty float33 x\nend_header\n0\n", "unknown property type");
   refused("hugeface.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n1000000000 0 1 2\n", "vertices, more than the file");
   refused("lines.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nl 1 2\nl 2 3\n", "no triangles");
   refused("cutv.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\nv 1 2", "cut off");

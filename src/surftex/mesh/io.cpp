@@ -3,8 +3,8 @@
 // that would make them allocate absurd amounts. No parsing of mesh data is done here.
 #include "surftex/mesh/io.h"
 
+#include <assimp/BaseImporter.h>
 #include <assimp/Importer.hpp>
-#include <assimp/config.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
@@ -110,27 +110,69 @@ void add_points(const std::string& path, const std::vector<CgalPoint>& points, S
 
 // ---- PLY (CGAL) ------------------------------------------------------------------------------
 
+/// Checks the header lines before CGAL parses them: CGAL's PLY_reader::init dereferences the
+/// last element for a "property" line that comes before any "element" (a SIGSEGV found by
+/// fuzzing), skips properties of unknown types (misreading all the data after them), and
+/// resizes each list to its count before reading its items (so a 32-bit count could allocate
+/// gigabytes).
+void check_ply_header(const std::string& path, const std::string& head) {
+  static const char* scalar_types[] = {"char",   "int8",  "uchar", "uint8",  "short",   "int16",  "ushort", "uint16",
+                                       "int",    "int32", "uint",  "uint32", "float",   "float32", "double", "float64"};
+  static const char* count_types[] = {"char", "int8", "uchar", "uint8", "short", "int16", "ushort", "uint16"};
+  auto is_one_of = [](const std::string& t, const auto& list) {
+    return std::any_of(std::begin(list), std::end(list), [&](const char* x) { return t == x; });
+  };
+  std::istringstream lines(head);
+  std::string line;
+  int number = 0;
+  bool in_element = false;
+  while (std::getline(lines, line) && !lines.eof()) {  // a last line without '\n' may be cut
+    ++number;
+    std::istringstream tok(line);
+    std::string keyword;
+    tok >> keyword;
+    const std::string where = "PLY header line " + std::to_string(number);
+    if (number == 1) continue;  // "ply", checked by the caller
+    if (number == 2) {
+      std::string format, version;
+      tok >> format >> version;
+      if (keyword != "format" || (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") ||
+          version.empty())
+        fail(path, where + " is not 'format ascii|binary_little_endian|binary_big_endian 1.0'", "check the file");
+      continue;
+    }
+    if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
+    if (keyword == "end_header") return;
+    if (keyword == "element") {
+      std::string name, count;
+      tok >> name >> count;
+      if (name.empty() || count.empty() || !std::all_of(count.begin(), count.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        fail(path, where + ": 'element' needs a name and a non-negative count", "check the file");
+      in_element = true;
+    } else if (keyword == "property") {
+      if (!in_element) fail(path, where + ": 'property' before any 'element'", "check the file");
+      std::string type, a, b;
+      tok >> type >> a >> b;
+      if (type == "list") {
+        if (!is_one_of(a, count_types))
+          fail(path, where + ": list count type '" + a + "' (only 8- and 16-bit counts are read)",
+               "re-save the PLY with 'property list uchar int vertex_indices'");
+        if (!is_one_of(b, scalar_types)) fail(path, where + ": unknown list item type '" + b + "'", "check the file");
+      } else if (!is_one_of(type, scalar_types) || a.empty()) {
+        fail(path, where + ": unknown property type '" + type + "'", "check the file");
+      }
+    } else {
+      fail(path, where + ": unknown keyword '" + one_line(keyword.substr(0, 40)) + "'", "check the file");
+    }
+  }
+  fail(path, "no 'end_header' line in the first 64 KiB (header cut off, or not a PLY file)", "re-export the file");
+}
+
 void read_ply(const std::string& path, Soup& soup) {
   const std::string head = read_bytes(path, 0, 1 << 16);
   if (head.rfind("ply", 0) != 0)
     fail(path, "does not start with 'ply' (not a PLY file, or garbage)", "check the file or its extension");
-  const std::size_t end = head.find("end_header");
-  if (end == std::string::npos)
-    fail(path, "no 'end_header' in the first 64 KiB (header cut off or not a PLY file)", "re-export the file");
-  // CGAL resizes a list to its count before reading its items: refuse 32-bit counts.
-  std::istringstream header(head.substr(0, end));
-  std::string line;
-  while (std::getline(header, line)) {
-    std::istringstream tok(line);
-    std::string word, kind, count_type;
-    tok >> word >> kind >> count_type;
-    if (word == "property" && kind == "list") {
-      static const char* small[] = {"char", "uchar", "int8", "uint8", "short", "ushort", "int16", "uint16"};
-      if (std::none_of(std::begin(small), std::end(small), [&](const char* t) { return count_type == t; }))
-        fail(path, "list property with count type '" + count_type + "' (only 8- and 16-bit counts are read)",
-             "re-save the PLY with 'property list uchar int vertex_indices'");
-    }
-  }
+  check_ply_header(path, head);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
   CGAL::IO::set_mode(in, CGAL::IO::BINARY);
@@ -297,17 +339,37 @@ void check_glb(const std::string& path, std::uintmax_t size) {
          "re-export the file");
 }
 
-void read_with_assimp(const std::string& path, const std::string& format, Soup& soup) {
+/// assimp falls back to sniffing the content with every importer when the one for the extension
+/// refuses a file: a truncated PLY named .gltf then reached assimp's PLY loader and an ai_assert
+/// abort() (found by fuzzing). Only the importers that claim the extension stay registered.
+void keep_only_importers_for(Assimp::Importer& importer, const std::string& ext) {
+  std::vector<Assimp::BaseImporter*> others;
+  for (std::size_t i = 0; i < importer.GetImporterCount(); ++i) {
+    const aiImporterDesc* desc = importer.GetImporterInfo(i);
+    bool claims = false;
+    if (desc && desc->mFileExtensions) {
+      std::istringstream list(desc->mFileExtensions);
+      std::string e;
+      while (list >> e) claims |= lower(e) == ext;
+    }
+    if (!claims) others.push_back(importer.GetImporter(i));
+  }
+  // UnregisterLoader hands the importer back without deleting it.
+  for (Assimp::BaseImporter* b : others)
+    if (b && importer.UnregisterLoader(b) == AI_SUCCESS) delete b;
+}
+
+void read_with_assimp(const std::string& path, const std::string& ext, const std::string& format, Soup& soup) {
   Assimp::Importer importer;
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  keep_only_importers_for(importer, ext);
   const aiScene* scene = nullptr;
   try {
-    scene = importer.ReadFile(path, aiProcess_Triangulate | aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+    // No aiProcess_Triangulate: on malformed meshes it hit an ai_assert that abort()s (Debian's
+    // build keeps assertions); polygons are fan-triangulated below, as for PLY and OFF.
+    scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
   } catch (const std::exception& e) {
     fail(path, "assimp failed: " + one_line(e.what()), "check that the file is a valid " + format + " file");
   }
-  if (!scene && std::string(importer.GetErrorString()).find("No meshes remaining") != std::string::npos)
-    fail(path, "no triangles (only points or lines)", "the file must hold a surface");
   if (!scene)
     fail(path, "cannot be read as " + format + " (assimp: " + one_line(importer.GetErrorString()) + ")",
          "check that the file is a valid " + format + " file, or re-export it");
@@ -327,18 +389,19 @@ void read_with_assimp(const std::string& path, const std::string& format, Soup& 
     const bool mirrored = m.Determinant() < 0;  // a mirroring transform reverses orientation
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
-      if (face.mNumIndices != 3) {
-        ++soup.skipped;
+      if (face.mNumIndices < 3 || !face.mIndices) {
+        ++soup.skipped;  // points and lines
         continue;
       }
-      std::array<Index, 3> t{};
-      for (int k = 0; k < 3; ++k) {
+      for (unsigned k = 0; k < face.mNumIndices; ++k)
         if (face.mIndices[k] >= mesh->mNumVertices)
           fail(path, "a face index is out of range", "the file is corrupt: re-export it");
-        t[k] = static_cast<Index>(base + face.mIndices[k]);
+      for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {
+        std::array<Index, 3> t{static_cast<Index>(base + face.mIndices[0]), static_cast<Index>(base + face.mIndices[k]),
+                               static_cast<Index>(base + face.mIndices[k + 1])};
+        if (mirrored) std::swap(t[1], t[2]);
+        soup.triangles.push_back(t);
       }
-      if (mirrored) std::swap(t[1], t[2]);
-      soup.triangles.push_back(t);
     }
   };
   while (!stack.empty()) {
@@ -396,7 +459,7 @@ MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
     std::string name = r.format;
     for (const auto& [k, v] : names)
       if (r.format == k) name = v;
-    read_with_assimp(path, name, soup);
+    read_with_assimp(path, ext.substr(1), name, soup);
   }
 
   for (std::size_t v = 0; v < soup.positions.size(); ++v) {

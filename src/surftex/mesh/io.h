@@ -54,11 +54,15 @@ MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options 
                         MeshReadReport* report = nullptr);
 
 // Which reader does what (measured on Debian 12: assimp 5.2.5, CGAL 5.5):
-//  - OBJ, STL (ascii and binary), glTF, GLB: assimp (aiProcess_Triangulate | SortByPType |
-//    ValidateDataStructure; points and lines are ignored with a warning; node transforms are
-//    applied and all meshes merged). aiProcess_JoinIdenticalVertices is not used: it compares
-//    normals too (STL stays unwelded) and merged a NaN vertex into a finite one, hiding it;
-//    weld_duplicate_vertices (repair.h) welds exact positions instead.
+//  - OBJ, STL (ascii and binary), glTF, GLB: assimp, with only the importers that claim the
+//    extension registered (its content-sniffing fallback otherwise hands a broken file to any of
+//    its ~60 loaders), and only aiProcess_ValidateDataStructure. Node transforms are applied and
+//    all meshes merged; points and lines are ignored with a warning; polygons are
+//    fan-triangulated. Not used: aiProcess_Triangulate (an ai_assert in it abort()s the process
+//    on malformed meshes: Debian's build keeps assertions; found by fuzzing) and
+//    aiProcess_JoinIdenticalVertices (it compares normals too, so STL stays unwelded, and it
+//    merged a NaN vertex into a finite one, hiding it); weld_duplicate_vertices (repair.h) welds
+//    exact positions instead.
 //  - PLY and OFF: CGAL's polygon-soup readers. assimp 5.2.5 ignores PLY face colours, crashes
 //    (SIGSEGV) on a truncated binary PLY, and clamps out-of-range OFF indices silently; CGAL
 //    reads face colours and refuses short data. Polygons are fan-triangulated (exact for
