@@ -38,9 +38,7 @@ std::unique_ptr<Run> run_plane(const Image& sample, int levels, int n, Synthesis
 }
 
 double w1_of(const Run& r) {
-  std::vector<RGB> s;
-  for (int g = 0; g < r.ex.num_grids(); ++g) s.insert(s.end(), r.ex.pyramid(g).G.back().begin(), r.ex.pyramid(g).G.back().end());
-  return 255.0 * histogram_w1(r.result.G.back(), r.plane.finest().area, s, {});
+  return 255.0 * histogram_w1(r.result.G.back(), r.plane.finest().area, r.ex.face_values(r.ex.num_levels() - 1), {});
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "surftex/exemplar/exemplar.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -69,7 +70,13 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
   sizes_ = resolve_neighbourhood_sizes(options.neighbourhood_sizes, K);
   const double m = sample.width;
   // Finest level: m rows of equilateral triangles over the image (row height one pixel).
-  grid_ = FaceHierarchy::planar_grid(sample.width / unit, 0.0, 0.0, m, m, K);
+  // Decision: the grid is wider than the image by one base triangle on each side. A grid of
+  // only the lattice triangles inside [0, m]^2 has ragged sides as coarse as its base level and
+  // leaves 17 % of a 64 px sample (8 % of a 128 px one) outside every face; wider, the whole
+  // image is covered, and faces outside it (clamp-to-edge values) are kept out of the
+  // candidates below.
+  const double side0 = 2.0 * unit / std::sqrt(3.0);
+  grid_ = FaceHierarchy::planar_grid(sample.width / unit, -side0, 0.0, m + side0, m, K);
   ops_ = std::make_unique<PyramidOps>(grid_);
   const HierarchyLevel& fine = grid_.finest();
   pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(sample, fine)));
@@ -83,10 +90,20 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
     CandidateSet& cs = cands_[k];
     cs.neighbourhood = sizes_[k];
     cs.dim = 3 * sizes_[k];
-    // Only faces with a complete neighbourhood are candidates (paper-notes "Boundaries").
+    // Only faces with a complete neighbourhood are candidates (paper-notes "Boundaries"), and
+    // only where that neighbourhood lies on the image.
+    auto on_image = [&](Index f) {
+      const Vec3& c = L.centroid[f];
+      return c.x >= 0.0 && c.x <= m && c.y >= 0.0 && c.y <= m;
+    };
+    std::vector<Index> usable;
+    for (Index f = 0; f < L.num_faces(); ++f) {
+      if (!nbhd_[k].complete(f) || !on_image(f)) continue;
+      const Index* nb = nbhd_[k].of(f);
+      if (std::all_of(nb, nb + nbhd_[k].size, on_image)) usable.push_back(f);
+    }
     for (int g = 0; g < num_grids(); ++g)
-      for (Index f = 0; f < L.num_faces(); ++f)
-        if (nbhd_[k].complete(f)) cs.refs.push_back({g, f});
+      for (Index f : usable) cs.refs.push_back({g, f});
     if (cs.refs.empty())
       throw InvalidArgument("the sample grid has no complete neighbourhood at level " + std::to_string(k) +
                             ": use a larger sample or fewer levels");
@@ -99,6 +116,18 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
         for (int ch = 0; ch < 3; ++ch) out[3 * t + ch] = G[nb[t]][ch];
     }
   }
+}
+
+std::vector<RGB> Exemplar::face_values(int k) const {
+  const HierarchyLevel& L = grid_.level(k);
+  const double m = size_px_;
+  std::vector<RGB> out;
+  for (int g = 0; g < num_grids(); ++g)
+    for (Index f = 0; f < L.num_faces(); ++f) {
+      const Vec3& c = L.centroid[f];
+      if (c.x >= 0.0 && c.x <= m && c.y >= 0.0 && c.y <= m) out.push_back(pyramids_[g].G[k][f]);
+    }
+  return out;
 }
 
 }  // namespace surftex

@@ -74,6 +74,10 @@ class Exemplar {
   /// The sample as given to the constructor.
   const Image& image() const { return image_; }
 
+  /// G_A[k] of every face of both grids whose centroid lies on the image (the grid is wider
+  /// than the image): the sample's own colour distribution at level k.
+  std::vector<RGB> face_values(int k) const;
+
   /// G_A[k] of a candidate.
   const RGB& value(int k, const CandidateRef& c) const { return pyramids_[c.grid].G[k][c.face]; }
 

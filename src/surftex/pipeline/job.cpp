@@ -149,10 +149,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     rep.faces_per_level.push_back(target.level(k).num_faces());
     rep.analysis_faces_per_level.push_back(static_cast<std::int64_t>(ex.candidates(k).size()));
   }
-  std::vector<RGB> sample_values;
-  for (int g = 0; g < ex.num_grids(); ++g)
-    sample_values.insert(sample_values.end(), ex.pyramid(g).G.back().begin(), ex.pyramid(g).G.back().end());
-  rep.histogram_w1 = 255.0 * histogram_w1(R.G.back(), target.finest().area, sample_values, {});
+  rep.histogram_w1 = 255.0 * histogram_w1(R.G.back(), target.finest().area, ex.face_values(K - 1), {});
 
   // --- write
   stage("write");
