@@ -64,7 +64,11 @@ void expect_refusal(const std::string& args, const std::string& needle) {
   EXPECT_LT(o.code, 128) << "crashed: " << args;
   EXPECT_NE(o.err.find("error"), std::string::npos) << o.err;
   EXPECT_NE(o.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << o.err;
-  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+  // Exactly one error line (progress lines may come before it).
+  std::istringstream lines(o.err);
+  int error_lines = 0;
+  for (std::string line; std::getline(lines, line);) error_lines += line.find("error") != std::string::npos;
+  EXPECT_EQ(error_lines, 1) << o.err;
   EXPECT_EQ(files_in(d), 0u) << args;
 }
 

@@ -74,6 +74,16 @@ TEST(Subdivision, ButterflyRegularStencilReproducesAPlane) {
   for (const Vec3& p : h.finest().mesh.positions) ASSERT_NEAR(p.z, 0.25 * p.x - 0.5 * p.y + 1.0, 1e-12);
 }
 
+TEST(Subdivision, RealMeshKeepsTopology) {
+  const TriMesh base = load_mesh(test::shared_data("meshes/sphere.obj"));
+  const FaceHierarchy h = FaceHierarchy::from_base(base, 3, SubdivisionRule::kButterfly);
+  expect_subdivision_invariants(h, true);
+  const TriMesh holes = load_mesh(test::shared_data("meshes/mech_holes.obj"));
+  const FaceHierarchy hh = FaceHierarchy::from_base(holes, 2, SubdivisionRule::kButterfly);
+  expect_subdivision_invariants(hh, false);
+  EXPECT_EQ(topology(hh.finest().mesh, hh.finest().conn).boundary_loops, 4);
+}
+
 TEST(Subdivision, ChildNumberingIsTheContract) {
   const TriMesh base = octahedron();
   const Connectivity c(base);

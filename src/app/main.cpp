@@ -9,6 +9,7 @@
 #include <string>
 
 #include "surftex/core/error.h"
+#include "surftex/eval/evaluate.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
@@ -100,6 +101,13 @@ int run_info(const std::string& path, std::int64_t faces, int levels, bool json)
   return 0;
 }
 
+int run_eval(const surftex::EvalJob& job, bool json) {
+  const surftex::EvalReport r = surftex::run_eval_job(job);
+  const std::string s = json ? surftex::eval_json(r) : surftex::eval_text(r);
+  std::fputs(s.c_str(), stdout);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -143,6 +151,30 @@ int main(int argc, char** argv) {
   info->add_option("--levels", info_levels, "levels K (base target = faces / 4^(K-1))")->check(CLI::Range(1, 8))->capture_default_str();
   info->add_flag("--json", info_json, "print JSON");
 
+  // surftex eval
+  surftex::EvalJob ejob;
+  std::string eval_stats;
+  std::vector<int> eval_nsizes;
+  bool eval_json = false;
+  CLI::App* eval = app.add_subcommand("eval", "measure a result against its sample (histograms, band energies, neighbourhoods)");
+  eval->add_option("--sample", ejob.sample, "the sample image given to synth")->required();
+  eval->add_option("--result", ejob.result, "result: PLY with face colours (from synth) or planar PNG")->required();
+  eval->add_option("--stats", eval_stats, "synth --stats JSON of the run (copies reuse; sets --levels)");
+  eval->add_option("--levels", ejob.levels, "pyramid levels K (default: the stats file's, else 4)")->check(CLI::Range(1, 8));
+  eval->add_option("--neighbourhood", eval_nsizes, "faces per neighbourhood, as given to synth");
+  eval->add_option("--queries", ejob.options.max_queries, "neighbourhood error: at most N result faces per level (0: all)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->check(CLI::Range(1, 64))->capture_default_str();
+  eval->add_flag("--json", eval_json, "print JSON");
+
+  if (argc > 1 && argv[1][0] != '-') {
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) known |= sub->get_name() == argv[1];
+    if (!known) {
+      std::fprintf(stderr, "surftex: error: unknown command '%s': use synth, info or eval (see 'surftex --help')\n", argv[1]);
+      return 2;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -162,6 +194,11 @@ int main(int argc, char** argv) {
       return run_synth(job, quiet);
     }
     if (info->parsed()) return run_info(info_path, info_faces, info_levels, info_json);
+    if (eval->parsed()) {
+      if (!eval_stats.empty()) ejob.stats = eval_stats;
+      ejob.neighbourhood_sizes = eval_nsizes;
+      return run_eval(ejob, eval_json);
+    }
   } catch (const surftex::Error& e) {
     std::fprintf(stderr, "surftex: error: %s\n", e.what());
     return 1;
