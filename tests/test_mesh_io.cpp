@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
@@ -427,6 +428,29 @@ TEST(Formats, WrongContentForTheExtensionIsRefused) {
       if (own == ext) continue;
       write_all(dir.file(std::string("wrong") + ext), bytes.substr(0, bytes.size() / 2));
       EXPECT_THROW(read_mesh_file(dir.file(std::string("wrong") + ext)), FormatError) << path << " as " << ext;
+    }
+  }
+}
+
+TEST(Formats, GltfLineLoopsAreRefused) {
+  // Regression (fuzzing): assimp 5.2.5 crashed (SIGSEGV) on a line-loop primitive whose indices
+  // were out of range; line loops are refused before assimp runs.
+  TempDir dir;
+  write_copies(dir);
+  for (const char* name : {"copy.glb", "copy.gltf"}) {
+    std::string bytes = read_all(dir.file(name));
+    const std::size_t key = bytes.find("\"mode\":");
+    ASSERT_NE(key, std::string::npos) << name;
+    const std::size_t at = bytes.find('4', key);
+    ASSERT_LE(at, key + 9) << name;
+    bytes[at] = '2';
+    const std::string path = dir.file(std::string("loop_") + name);
+    write_all(path, bytes);
+    try {
+      read_mesh_file(path);
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find("line-loop"), std::string::npos) << e.what();
     }
   }
 }

@@ -12,6 +12,8 @@
 #include <CGAL/IO/PLY.h>
 #include <CGAL/Simple_cartesian.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -325,18 +327,52 @@ void check_stl(const std::string& path, std::uintmax_t size) {
     fail(path, "ascii STL without a final 'endsolid' (the file was cut off)", "re-export the file");
 }
 
+/// Parses the glTF JSON before assimp: a cut or garbled JSON is refused with a clear message, and
+/// line-loop primitives are refused: assimp 5.2.5 dereferences null in its LINE_LOOP code when
+/// the indices are out of range (SIGSEGV, found by fuzzing), and lines are no surface anyway.
+void check_gltf_json(const std::string& path, const std::string& text) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object())
+    fail(path, "its glTF JSON does not parse (truncated or garbage)", "re-export the file");
+  const auto meshes = j.find("meshes");
+  if (meshes == j.end() || !meshes->is_array()) return;
+  for (const auto& mesh : *meshes) {
+    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+    for (const auto& prim : mesh["primitives"])
+      if (prim.is_object() && prim.contains("mode") && prim["mode"].is_number() && prim["mode"] == 2)
+        fail(path, "has a line-loop primitive (mode 2), which assimp 5.2.5 cannot read safely",
+             "remove line primitives from the file: only triangles are read");
+  }
+}
+
+void check_gltf(const std::string& path, std::uintmax_t size) {
+  const std::string head = read_bytes(path, 0, 4);
+  if (head == "glTF") return;  // binary content under .gltf: assimp reads it as GLB
+  check_gltf_json(path, read_bytes(path, 0, static_cast<std::size_t>(size)));
+}
+
 void check_glb(const std::string& path, std::uintmax_t size) {
-  const std::string head = read_bytes(path, 0, 12);
+  const std::string head = read_bytes(path, 0, 20);
   if (head.size() < 12 || head.compare(0, 4, "glTF") != 0) {
     fail(path, "no 'glTF' magic at the start (not a binary glTF)", "check the file or its extension");
   }
-  std::uint32_t length = 0;
+  std::uint32_t version = 0, length = 0;
+  std::memcpy(&version, head.data() + 4, 4);
   std::memcpy(&length, head.data() + 8, 4);
   if (length > size)
     fail(path,
          "GLB header announces " + std::to_string(length) + " bytes but the file has " + std::to_string(size) +
              " (truncated)",
          "re-export the file");
+  if (version != 2) return;  // glTF 1.0 binary: left to assimp
+  std::uint32_t json_length = 0, json_type = 0;
+  if (head.size() == 20) {
+    std::memcpy(&json_length, head.data() + 12, 4);
+    std::memcpy(&json_type, head.data() + 16, 4);
+  }
+  if (head.size() < 20 || json_type != 0x4E4F534Au || 20 + static_cast<std::uintmax_t>(json_length) > size)
+    fail(path, "GLB without a complete JSON chunk after its header (truncated or corrupt)", "re-export the file");
+  check_gltf_json(path, read_bytes(path, 20, json_length));
 }
 
 /// assimp falls back to sniffing the content with every importer when the one for the extension
@@ -454,6 +490,7 @@ MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
     if (r.format == "obj") check_obj_tail(path, size);
     if (r.format == "stl") check_stl(path, size);
     if (r.format == "glb") check_glb(path, size);
+    if (r.format == "gltf") check_gltf(path, size);
     static const std::pair<const char*, const char*> names[] = {
         {"obj", "Wavefront OBJ"}, {"stl", "STL"}, {"gltf", "glTF"}, {"glb", "GLB"}};
     std::string name = r.format;

@@ -69,9 +69,11 @@ MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options 
 //    convex polygons), a face colour going to each of its triangles.
 // Guards added before the libraries run: binary STL size = 84 + 50 * count; ascii STL ends
 // with `endsolid`; GLB length field <= file size; OFF counts fit the file size, polygon sizes
-// fit the file; PLY list counts must be 8- or 16-bit (CGAL resizes to a 32-bit count before
-// reading, so a corrupt count could allocate gigabytes); an OBJ whose last line is cut inside
-// a `v` or `f` record is refused. An OBJ cut exactly at a line end cannot be told apart from a
-// complete file and is read.
+// fit the file; the PLY header is checked line by line (known keywords and types, no property
+// before an element: CGAL's parser crashed on that) and list counts must be 8- or 16-bit (CGAL
+// resizes to a 32-bit count before reading, so a corrupt count could allocate gigabytes); an
+// OBJ whose last line is cut inside a `v` or `f` record is refused. An OBJ cut exactly at a line
+// end (or inside the last number of a complete-looking record) cannot be told apart from a
+// complete file and is read: OBJ has no counts to check.
 
 }  // namespace surftex
