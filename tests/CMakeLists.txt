@@ -25,3 +25,9 @@ surftex_test(test_mesh_io test_mesh_io.cpp)
 target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
 surftex_test(test_export test_export.cpp)
 target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written
+surftex_test(test_remesh test_remesh.cpp)
+target_link_libraries(test_remesh PRIVATE nlohmann_json::nlohmann_json)
+# Not a test: prints the per-step remeshing table of docs/remeshing.md.
+add_executable(remesh_stats remesh_stats.cpp)
+target_link_libraries(remesh_stats PRIVATE surftex)
+target_compile_definitions(remesh_stats PRIVATE SURFTEX_SHARED_DATA="${SURFTEX_SHARED_DATA}")

@@ -14,3 +14,6 @@ if(NOT TARGET TinyGLTF::TinyGLTF)
   message(FATAL_ERROR "TinyGLTF not found: install libtinygltf-dev (scripts/install-deps.sh)")
 endif()
 cmake_language(DEFER CALL target_link_libraries surftex PRIVATE TinyGLTF::TinyGLTF)
+list(APPEND SURFTEX_SOURCES src/surftex/mesh/mesh_stats.cpp)
+# remesh.cpp is the only translation unit that includes CGAL (built as its own object library).
+list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/remesh.cpp)
