@@ -14,6 +14,7 @@ PACKAGES=(
   libosmesa6-dev       # headless preview renderer (Mesa, no display, no GPU)
   libgtest-dev libbenchmark-dev
   clang libclang-rt-14-dev  # libFuzzer target for the readers (optional build)
+  libomp-dev           # OpenMP for clang: scripts/fuzz.sh configures the project with clang++
 )
 
 missing=()
