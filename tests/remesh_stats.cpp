@@ -1,7 +1,9 @@
 // Prints what each remeshing step gives on the test meshes (the tables of docs/remeshing.md).
 // Not a test: build the target remesh_stats and run it, e.g.
 //   build/tests/remesh_stats 2000 8000
-// Arguments: target face counts (default 2000 8000); SURFTEX_MESHES="bunny sphere" picks meshes.
+// Arguments: target face counts (default 2000 8000); SURFTEX_MESHES="bunny sphere" picks meshes;
+// SURFTEX_ROUNDS, SURFTEX_KEEP_BOUNDARY, SURFTEX_ANGLE_BOUND, SURFTEX_CREASES, SURFTEX_CREASE_MIN
+// set the RemeshOptions of the same names; SURFTEX_DUMP=DIR writes each base as an OBJ there.
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -46,7 +48,10 @@ int main(int argc, char** argv) {
       RemeshOptions opts;
       opts.target_faces = target;
       opts.record_stages = true;
+      // Options for the trade-off rows of docs/remeshing.md.
       if (const char* v = std::getenv("SURFTEX_ROUNDS")) opts.regularize_rounds = std::atoi(v);
+      if (const char* v = std::getenv("SURFTEX_KEEP_BOUNDARY")) opts.keep_boundary_vertices = std::atoi(v) != 0;
+      if (const char* v = std::getenv("SURFTEX_ANGLE_BOUND")) opts.min_angle_bound_deg = std::atof(v);
       if (const char* v = std::getenv("SURFTEX_CREASE_MIN")) opts.crease_min_length = std::atof(v);
       if (const char* v = std::getenv("SURFTEX_CREASES")) opts.keep_sharp_creases = std::atoi(v) != 0;
       RemeshReport rep;
@@ -62,9 +67,9 @@ int main(int argc, char** argv) {
         continue;
       }
       for (const RemeshStage& st : rep.stages) print_row(name.c_str(), target, st.name.c_str(), st.stats);
-      std::fprintf(stderr, "%s %ld: L %.4g, %d CGAL runs, %d creases, %d flips, %d splits, %.2f s total\n",
+      std::fprintf(stderr, "%s %ld: L %.4g, %d CGAL runs, %d creases, %d flips, %d splits, %d collapses, %.2f s total\n",
                    name.c_str(), target, rep.target_edge_length, rep.remesh_runs, rep.crease_edges, rep.flips,
-                   rep.splits, rep.seconds);
+                   rep.splits, rep.collapses, rep.seconds);
     }
   }
   return 0;
