@@ -44,11 +44,11 @@ double w1_of(const Run& r) {
 }  // namespace
 
 TEST(Synthesis, ConstantSampleGivesConstantOutput) {
-  Image img(48, 48, RGB{0.2f, 0.5f, 0.7f});
+  Image img(24, 24, RGB{0.2f, 0.5f, 0.7f});
   for (Method m : {Method::kPaper, Method::kWeiLevoy, Method::kTriplanar}) {
     SynthesisOptions opt;
     opt.method = m;
-    const auto r = run_plane(img, 3, 24, opt);
+    const auto r = run_plane(img, 3, 16, opt);
     for (const FaceSignal& G : r->result.G)
       for (const RGB& v : G)
         for (int c = 0; c < 3; ++c) ASSERT_NEAR(v[c], img.pixels[0][c], 1e-6) << to_string(m);

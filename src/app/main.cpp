@@ -36,7 +36,7 @@ class Progress {
 
   void operator()(const surftex::ProgressEvent& e) {
     if (quiet_) return;
-    if (e.level != level_) {
+    if (e.level != level_ || e.done == 0) {  // every level starts with a done == 0 event
       level_ = e.level;
       start_ = Clock::now();
     }

@@ -240,6 +240,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       random_init(ex, k, rng, G, nf);
     }
     const bool copy_l = laplacian && k + 1 < K;
+    const int passes_here = (opt.method == Method::kWeiLevoy && k > 0) ? 2 : opt.passes;
+    if (opt.progress) opt.progress({k, K, 0, static_cast<std::int64_t>(nf) * passes_here, 0, passes_here});
     if (copy_l) L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
 
     const Neighbourhoods N = build_neighbourhoods(level.conn, nf, ex.neighbourhood_sizes()[k]);
