@@ -236,3 +236,18 @@ TEST(Neighbourhoods, BoundaryPositionsAreMissing) {
   }
   EXPECT_EQ(incomplete, L.num_faces());  // 3 rows: no face has a full two-ring
 }
+
+TEST(Colouring, FewConflictsOnARealMesh) {
+  // Conflicting edges form a T-join of the odd interior vertices, so there are at least
+  // odd / 2 of them; the T-join colouring brings the scanned bunny (912 odd vertices) from
+  // 655 conflicts (greedy breadth-first colouring) to 574.
+  const TriMesh bunny = load_mesh(test::shared_data("meshes/bunny.obj"));
+  const Connectivity c(bunny);
+  Index odd = 0;
+  for (Index v = 0; v < bunny.num_vertices(); ++v) odd += !c.is_boundary_vertex(v) && c.valence(v) % 2 == 1;
+  Index conflicts = 0;
+  const std::vector<FaceColour> colour = two_colour(c, bunny.num_faces(), &conflicts);
+  EXPECT_EQ(conflicts, count_colour_conflicts(c, colour));
+  EXPECT_GE(conflicts, odd / 2);
+  EXPECT_LE(conflicts, 0.68 * odd);
+}

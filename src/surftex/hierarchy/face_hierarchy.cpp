@@ -45,6 +45,106 @@ Index count_colour_conflicts(const Connectivity& conn, const std::vector<FaceCol
   return n;
 }
 
+namespace {
+
+// Local improvement: flip a face when more than half of its neighbours share its colour.
+void improve_by_flips(const Connectivity& conn, Index num_faces, std::vector<FaceColour>& colour) {
+  for (int sweep = 0; sweep < 100; ++sweep) {
+    bool changed = false;
+    for (Index f = 0; f < num_faces; ++f) {
+      int same = 0, other = 0;
+      for (int i = 0; i < 3; ++i) {
+        const Index n = conn.across(3 * f + i);
+        if (n == kNone) continue;
+        (colour[n] == colour[f] ? same : other) += 1;
+      }
+      if (same > other) {
+        colour[f] = colour[f] == FaceColour::kWhite ? FaceColour::kBlack : FaceColour::kWhite;
+        changed = true;
+      }
+    }
+    if (!changed) break;
+  }
+}
+
+// Around an interior vertex the colours alternate except across conflicting edges, so the
+// conflicting edges at v have the parity of v's valence: they form a T-join of the odd
+// interior vertices (boundary vertices are free: their faces form a path). A short T-join
+// (each odd vertex joined by a breadth-first shortest path to the nearest unpaired odd or
+// boundary vertex) gives a colouring with about half the conflicts of a greedy one on remeshed
+// bases; the colouring follows by propagation (colour changes across every other edge).
+std::vector<FaceColour> colour_by_tjoin(const Connectivity& conn, Index num_faces) {
+  const Index nh = conn.num_halfedges();
+  Index nv = 0;
+  for (Index h = 0; h < nh; ++h) nv = std::max(nv, conn.source(h) + 1);
+  // Vertex adjacency: (neighbour, halfedge of the edge).
+  std::vector<std::vector<std::pair<Index, Index>>> adj(nv);
+  for (Index h = 0; h < nh; ++h) {
+    const Index o = conn.opposite(h);
+    if (o != kNone && o < h) continue;
+    adj[conn.source(h)].push_back({conn.target(h), h});
+    adj[conn.target(h)].push_back({conn.source(h), h});
+  }
+  std::vector<char> odd(nv, 0), boundary(nv, 0), paired(nv, 0), conflict(nh, 0);
+  for (Index v = 0; v < nv; ++v) {
+    if (conn.vertex_halfedge(v) == kNone) continue;
+    boundary[v] = conn.is_boundary_vertex(v);
+    odd[v] = !boundary[v] && (conn.valence(v) % 2 == 1);
+  }
+  std::vector<Index> parent_edge(nv, kNone), stamp(nv, kNone), queue;
+  for (Index t = 0; t < nv; ++t) {
+    if (!odd[t] || paired[t]) continue;
+    paired[t] = 1;
+    queue.assign(1, t);
+    stamp[t] = t;
+    Index end = kNone;
+    for (std::size_t q = 0; q < queue.size() && end == kNone; ++q) {
+      const Index v = queue[q];
+      for (const auto& [w, e] : adj[v]) {
+        if (stamp[w] == t) continue;
+        stamp[w] = t;
+        parent_edge[w] = e;
+        if ((odd[w] && !paired[w]) || boundary[w]) {
+          end = w;
+          break;
+        }
+        queue.push_back(w);
+      }
+    }
+    if (end == kNone) continue;  // alone in its component: nothing to pair with
+    if (odd[end]) paired[end] = 1;
+    for (Index v = end; v != t;) {
+      const Index e = parent_edge[v];
+      conflict[e] ^= 1;
+      if (conn.opposite(e) != kNone) conflict[conn.opposite(e)] ^= 1;
+      v = conn.source(e) == v ? conn.target(e) : conn.source(e);
+    }
+  }
+  std::vector<FaceColour> colour(num_faces, FaceColour::kWhite);
+  std::vector<char> seen(num_faces, 0);
+  std::vector<Index> fq;
+  for (Index s = 0; s < num_faces; ++s) {
+    if (seen[s]) continue;
+    seen[s] = 1;
+    fq.assign(1, s);
+    for (std::size_t q = 0; q < fq.size(); ++q) {
+      const Index f = fq[q];
+      for (int i = 0; i < 3; ++i) {
+        const Index h = 3 * f + i;
+        const Index g = conn.across(h);
+        if (g == kNone || seen[g]) continue;
+        seen[g] = 1;
+        const bool flip = !conflict[h];
+        colour[g] = flip == (colour[f] == FaceColour::kWhite) ? FaceColour::kBlack : FaceColour::kWhite;
+        fq.push_back(g);
+      }
+    }
+  }
+  return colour;
+}
+
+}  // namespace
+
 std::vector<FaceColour> two_colour(const Connectivity& conn, Index num_faces, Index* conflicts) {
   std::vector<FaceColour> colour(num_faces, FaceColour::kWhite);
   std::vector<char> seen(num_faces, 0);
@@ -74,24 +174,20 @@ std::vector<FaceColour> two_colour(const Connectivity& conn, Index num_faces, In
       }
     }
   }
-  // Local improvement: flip a face when more than half of its neighbours share its colour.
-  for (int sweep = 0; sweep < 100; ++sweep) {
-    bool changed = false;
-    for (Index f = 0; f < num_faces; ++f) {
-      int same = 0, other = 0;
-      for (int i = 0; i < 3; ++i) {
-        const Index n = conn.across(3 * f + i);
-        if (n == kNone) continue;
-        (colour[n] == colour[f] ? same : other) += 1;
-      }
-      if (same > other) {
-        colour[f] = colour[f] == FaceColour::kWhite ? FaceColour::kBlack : FaceColour::kWhite;
-        changed = true;
-      }
+  improve_by_flips(conn, num_faces, colour);
+  Index greedy_conflicts = count_colour_conflicts(conn, colour);
+  // The T-join colouring, kept when it has fewer conflicts (it can lose on surfaces of higher
+  // genus, where a short T-join may not be the right homology class).
+  if (greedy_conflicts > 0) {
+    std::vector<FaceColour> t = colour_by_tjoin(conn, num_faces);
+    improve_by_flips(conn, num_faces, t);
+    const Index tc = count_colour_conflicts(conn, t);
+    if (tc < greedy_conflicts) {
+      colour = std::move(t);
+      greedy_conflicts = tc;
     }
-    if (!changed) break;
   }
-  if (conflicts) *conflicts = count_colour_conflicts(conn, colour);
+  if (conflicts) *conflicts = greedy_conflicts;
   return colour;
 }
 
