@@ -1,12 +1,17 @@
 #include "surftex/synth/matching_pass.h"
 
+#include <algorithm>
+#include <omp.h>
+
 namespace surftex {
 
-void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
-                       const NeighbourSearch& search, UsageCounter& usage) {
+namespace {
+
+void run_sequential(const MatchingPass& pass, const std::vector<std::int32_t>& order, std::int64_t from,
+                    const NeighbourSearch& search, UsageCounter& usage) {
   Query q;
   const std::int64_t n = static_cast<std::int64_t>(order.size());
-  for (std::int64_t i = 0; i < n; ++i) {
+  for (std::int64_t i = from; i < n; ++i) {
     const Index f = order[i];
     pass.build_query(f, q);
     const Match m = search.find(q, usage.penalty());
@@ -14,6 +19,88 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     pass.commit(f, m);
     if (pass.progress && (i + 1) % pass.progress_every == 0) pass.progress(i + 1);
   }
+}
+
+}  // namespace
+
+std::int64_t speculative_batch_size(std::int64_t faces) {
+  // About 36 * B / (2 * faces) of a batch conflicts with an earlier face of the same batch
+  // (1.8% at faces / 1024); small levels still get batches big enough to share out.
+  return std::clamp<std::int64_t>(faces / 1024, 32, 512);
+}
+
+void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
+                       const NeighbourSearch& search, UsageCounter& usage, PassStats* stats) {
+  const std::int64_t n = static_cast<std::int64_t>(order.size());
+  PassStats local;
+  local.faces = n;
+  // The speculation below needs factors that never fall when a count rises (a non-decreasing
+  // table: penalty_table with base >= 1), and the read sets of the faces.
+  const std::vector<double>* table = usage.penalty().factor_sq;
+  const bool monotone = table && std::is_sorted(table->begin(), table->end());
+  if (omp_get_max_threads() <= 1 || omp_in_parallel() || !pass.reads || !monotone || n < 2) {
+    run_sequential(pass, order, 0, search, usage);
+    if (stats) *stats = local;
+    return;
+  }
+
+  // Speculative batches. Faces order[s..e) are searched in parallel against the state left by
+  // order[0..s), then committed in order. The result of face f = order[i] stays the sequential
+  // one when
+  //   (a) no face committed earlier in the batch is in f's read set, so f's query is the one
+  //       the sequential pass builds (a commit of g changes the value of g only);
+  //   (b) c_min is the one the batch started with; and
+  //   (c) the count of f's chosen candidate j was not raised earlier in the batch.
+  // Proof that (a)-(c) suffice: the speculative choice j minimised (penalised, index) over all
+  // candidates with the counts at the start of the batch. Since then only counts of candidates
+  // other than j rose (c), and with c_min unchanged (b) a higher count means the same or a
+  // larger factor (the table is non-decreasing), so every other candidate's penalised
+  // distance, its raw distance being unchanged (a), stayed or grew, while j's stayed the same.
+  // j is still the strict minimum of (penalised, index): the sequential pass chooses it too,
+  // at the same rotation (the rotation depends on the query alone). Faces that fail a check
+  // are searched again at commit time against the current state, which is then exactly the
+  // sequential one. The output therefore does not depend on the batch size or on the number
+  // of threads.
+  const std::int64_t B = speculative_batch_size(n);
+  const Index nf = pass.reads->num_faces();
+  std::vector<std::int64_t> face_batch(static_cast<std::size_t>(nf), -1);  // batch that committed the face
+  std::vector<std::int64_t> cand_batch(usage.counts().size(), -1);         // batch that raised the count
+  std::vector<Query> queries(static_cast<std::size_t>(B));
+  std::vector<Match> found(static_cast<std::size_t>(B));
+  Query q;
+  const int size = pass.reads->size;
+  for (std::int64_t s = 0, batch = 0; s < n; s += B, ++batch) {
+    const std::int64_t e = std::min(n, s + B);
+    const Penalty p0 = usage.penalty();
+    const std::uint32_t c_min0 = usage.c_min();
+    #pragma omp parallel for schedule(dynamic, 1)
+    for (std::int64_t i = s; i < e; ++i) {
+      Query& qi = queries[static_cast<std::size_t>(i - s)];
+      pass.build_query(order[i], qi);
+      found[static_cast<std::size_t>(i - s)] = search.find(qi, p0);
+    }
+    for (std::int64_t i = s; i < e; ++i) {
+      const Index f = order[i];
+      Match m = found[static_cast<std::size_t>(i - s)];
+      bool valid = usage.c_min() == c_min0 && m.candidate >= 0 &&
+                   cand_batch[static_cast<std::size_t>(m.candidate)] != batch;
+      if (valid) {
+        const Index* nb = pass.reads->of(f);
+        for (int t = 0; t < size && valid; ++t) valid = nb[t] == kNone || face_batch[nb[t]] != batch;
+      }
+      if (!valid) {
+        pass.build_query(f, q);
+        m = search.find(q, usage.penalty());
+        ++local.researched;
+      }
+      usage.add(static_cast<std::size_t>(m.candidate));
+      cand_batch[static_cast<std::size_t>(m.candidate)] = batch;
+      face_batch[f] = batch;
+      pass.commit(f, m);
+      if (pass.progress && (i + 1) % pass.progress_every == 0) pass.progress(i + 1);
+    }
+  }
+  if (stats) *stats = local;
 }
 
 }  // namespace surftex

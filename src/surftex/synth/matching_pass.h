@@ -29,8 +29,25 @@ struct MatchingPass {
   std::int64_t progress_every = 2048;
 };
 
+/// What a pass did (for benchmarks and tests).
+struct PassStats {
+  std::int64_t faces = 0;
+  std::int64_t researched = 0;  ///< speculative results found invalid and searched again
+};
+
 /// Runs the pass over `order`, using `search` and adding every choice to `usage`.
+///
+/// With more than one OpenMP thread (and `reads` set, and a non-decreasing penalty table) the
+/// pass is speculative: batches of faces are searched in parallel against the state at the
+/// start of the batch and committed in order, and a face whose result could differ from the
+/// sequential one is searched again at its turn (see matching_pass.cpp for the proof). The
+/// output is the sequential definition's, whatever the number of threads. `search.find` and
+/// `build_query` are then called concurrently; `commit` and `progress` only from the calling
+/// thread, in order.
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
-                       const NeighbourSearch& search, UsageCounter& usage);
+                       const NeighbourSearch& search, UsageCounter& usage, PassStats* stats = nullptr);
+
+/// Faces per speculative batch for a pass over `faces` faces (a function of the size alone).
+std::int64_t speculative_batch_size(std::int64_t faces);
 
 }  // namespace surftex

@@ -3,4 +3,6 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/synthesize.cpp
   src/surftex/synth/targets.cpp
   src/surftex/synth/matching_pass.cpp
+  src/surftex/synth/search_exact.cpp
+  src/surftex/synth/search_approx.cpp
 )

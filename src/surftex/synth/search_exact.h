@@ -1,0 +1,127 @@
+// Exact accelerated penalised search (the default, SearchKind::kExact): the same choice as
+// BruteForceSearch for every query, penalty and tie-break included, found by pruning.
+//
+// Index, built once per level from the candidate features (deterministic):
+//  - PCA: the principal basis V of the candidates (mean m), all dim directions, sorted by
+//    variance. V is orthonormal, so |x - y|^2 = sum_j (V(x - y))_j^2, and for any J
+//        sum_{j<J} (Vx - Vy)_j^2 + (|x|_{>=J} - |y|_{>=J})^2  <=  |x - y|^2,
+//    |z|_{>=J} being the norm of the coordinates J.. of V(z - m) (the triangle inequality in
+//    the trailing coordinates).
+//  - A kd-tree on the first `dims` coordinates (widest coordinate split at its median, leaves
+//    of at most leaf_size candidates); every node keeps the bounding box of its candidates
+//    there and the range of their norms beyond. Leaves store their members in blocks of 16
+//    lanes: the first `dims2` coordinates coordinate-major (one vector per coordinate), the
+//    others as one row per member, and the features themselves for queries with wild cards.
+//
+// Search (the three rotations of the query together): depth-first descent, nearer child
+// first, skipping every node whose box bound exceeds what can still win; in a leaf, the
+// members are bounded with the first `dims` coordinates (stage 1) and `dims2` (stage 2),
+// the survivors' distances completed from their rows (the distance itself, up to float
+// rounding), and the ones that can still win evaluated with best_rotation / raw_distance,
+// the reference's own function on the reference's own feature rows, so that the chosen
+// distances are bit-identical. A member is dropped when its bound times its own penalty factor
+// exceeds the best penalised distance found, a node when its bound times the table's smallest
+// factor does (factors only scale distances up). Every test is conservative: a bound b rules
+// out factor f only if sqrt(b) > sqrt(best / (f (1 - 1e-4))) + 1e-4, margins far above the
+// float rounding of the bounds (about 1e-6) and of raw_distance (108 terms: 7e-6 relative),
+// so no candidate that could win or tie is ever skipped.
+//
+// Queries with wild cards (boundary faces) use the masked distance |q - a|_w, for which the
+// principal-basis bounds do not hold; leaves are bounded with the triangle inequality,
+// |q - a|_w >= |q - mu|_w - |a - mu| for the leaf's full-space centroid mu (weights in
+// [0, 1]), visited in increasing bound, and their members measured in the original
+// coordinates.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <vector>
+
+#include "surftex/synth/search.h"
+
+namespace surftex {
+
+struct ExactSearchOptions {
+  int dims = 16;                   ///< coordinates of the tree and of stage 1
+  int dims2 = 32;                  ///< coordinates of stage 2 (clamped to [dims, dim])
+  int leaf_size = 32;              ///< most candidates per leaf
+  std::size_t pca_sample = 40000;  ///< candidates (evenly strided) used for the covariance
+};
+
+/// Totals over all searches so far (for benchmarks and docs).
+struct SearchCounters {
+  std::uint64_t queries = 0;
+  std::uint64_t masked_queries = 0;     ///< queries with wild cards
+  std::uint64_t clusters_visited = 0;   ///< leaves whose members were bounded
+  std::uint64_t lanes_measured = 0;     ///< members whose full distance was computed
+  std::uint64_t exact_evaluations = 0;  ///< candidates evaluated with best_rotation
+  std::uint64_t probe_limited = 0;      ///< searches stopped by max_leaves (approximate)
+};
+
+class ExactSearch : public NeighbourSearch {
+ public:
+  /// Builds the index. `candidates` must outlive the search. Throws InvalidArgument for an
+  /// empty set or non-positive options.
+  explicit ExactSearch(const CandidateSet& candidates, const ExactSearchOptions& options = {});
+
+  /// The reference's choice (BruteForceSearch::find), found by pruning. Thread-safe.
+  Match find(const Query& q, const Penalty& p) const override { return search(q, p, 0); }
+
+  /// The same search visiting at most `max_leaves` leaves (0: no limit). Exact whenever it
+  /// stops before the limit; with a limit it is the approximate search of search_approx.h.
+  Match search(const Query& q, const Penalty& p, int max_leaves) const;
+
+  std::size_t num_candidates() const { return n_; }
+  int num_leaves() const { return static_cast<int>(clusters_.size()); }
+  /// Share of the candidates' variance (about their mean) in the first `dims` directions.
+  double explained_variance() const { return explained_; }
+  /// Bytes held by the index (the candidate set itself not included).
+  std::size_t memory_bytes() const;
+  SearchCounters counters() const;
+
+ private:
+  struct Cluster {  // a leaf's member blocks
+    std::int32_t first_block = 0, num_blocks = 0;
+  };
+  struct Node {
+    std::int32_t second = -1;  // second child (the first is the next node); -1 for a leaf
+    std::int32_t leaf = -1;    // leaf index, -1 for an inner node
+    float res_lo = 0, res_hi = 0;
+  };
+  struct Scratch;
+  float node_bound(std::int32_t n, const Scratch& s) const;
+  void prefetch_leaf(int c) const;
+  double min_factor(int c, const Penalty& p, double floor) const;
+  bool descend(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
+  bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
+  void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+  void scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+  void evaluate(std::size_t lane, float dist, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+
+  const CandidateSet* c_;
+  std::size_t n_ = 0;
+  int dim_ = 0;  // feature dimension
+  int d1_ = 0;   // tree and stage 1 coordinates
+  int d2_ = 0;   // stage 2 coordinates
+  int hs_ = 0;   // d1_ rounded up to 16
+  int ts_ = 0;   // floats per member row (dim_ - d2_ rounded up to 16)
+  double explained_ = 0;
+  std::vector<double> mean_;   // dim_
+  std::vector<double> basis_;  // dim_ x dim_, row j = principal direction j
+  std::vector<Node> nodes_;    // depth-first order, root 0
+  std::vector<float> box_;     // per node: hs_ lower then hs_ upper bounds
+  std::vector<Cluster> clusters_;
+  int mpad_ = 0;  // leaves rounded up to a multiple of 16 (leaf arrays are padded)
+  std::vector<float> mu_, mu_rad_;  // leaf centroids mu_[t * mpad_ + c] and radii
+  // Members, lane = block * 16 + l: head_[(b * d1_ + j) * 16 + l] the first coordinates,
+  // mid_[(b * (d2_ - d1_) + j - d1_) * 16 + l] the next ones, tail_[lane * ts_ + j - d2_]
+  // the others, feat_[(b * dim_ + t) * 16 + l] the features, res1_/res2_[lane] the norms
+  // beyond d1_ / d2_.
+  std::vector<float> head_, mid_, tail_, feat_, res1_, res2_;
+  std::vector<std::int32_t> id_;  // candidate index per lane, -1 for padding
+
+  mutable std::atomic<std::uint64_t> n_queries_{0}, n_masked_{0}, n_clusters_{0}, n_lanes_{0}, n_exact_{0},
+      n_limited_{0};
+};
+
+}  // namespace surftex
