@@ -12,6 +12,7 @@ PACKAGES=(
   libtinygltf-dev nlohmann-json3-dev  # GLB writer
   libcli11-dev         # argument parsing (src/app/main.cpp only)
   libosmesa6-dev       # headless preview renderer (Mesa, no display, no GPU)
+  liblemon-dev         # network simplex: the exact colour-histogram EMD of eval (src/surftex/eval/emd.cpp only; header-only use)
   libgtest-dev libbenchmark-dev
   clang libclang-rt-14-dev  # libFuzzer target for the readers (optional build)
   libomp-dev           # OpenMP for clang: scripts/fuzz.sh configures the project with clang++

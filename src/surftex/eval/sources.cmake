@@ -1,3 +1,6 @@
 list(APPEND SURFTEX_SOURCES
   src/surftex/eval/metrics.cpp
+  src/surftex/eval/emd.cpp
+  src/surftex/eval/result.cpp
+  src/surftex/eval/evaluate.cpp
 )

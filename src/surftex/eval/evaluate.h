@@ -1,0 +1,92 @@
+// surftex eval: how well a synthesised texture keeps its sample's appearance (the paper's
+// claims (a) colour histogram and (b) appearance over a range of scales, sections 3.1, 3.2).
+// Every formula is in docs/metrics.md.
+#pragma once
+
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "surftex/eval/result.h"
+#include "surftex/exemplar/exemplar.h"
+#include "surftex/synth/search.h"
+
+namespace surftex {
+
+struct EvalOptions {
+  /// Bins per channel of the 3-D colour histogram (histogram_emd_rgb).
+  int emd_bins = 16;
+  /// neighbourhood_error measures at most this many result faces per level, evenly strided
+  /// over the faces with a complete neighbourhood in index order (0: all of them).
+  std::int64_t max_queries = 0;
+  SearchKind search = SearchKind::kExact;
+};
+
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct LevelEval {
+  int level = 0;  ///< the exemplar's level k (0 = coarsest)
+  /// Mean area-weighted squared L[k] (mean over R, G, B; 0-255 units squared); k >= 1 only.
+  double band_energy_result = kNaN, band_energy_sample = kNaN, band_energy_ratio = kNaN;
+  /// Mean distance (Euclidean over the whole neighbourhood vector, 0-255 units) from a result
+  /// neighbourhood to its nearest sample candidate.
+  double neighbourhood_error = kNaN;
+  std::int64_t complete = 0;  ///< result faces with a complete neighbourhood
+  std::int64_t measured = 0;  ///< of those, measured (see EvalOptions::max_queries)
+};
+
+/// Per-level reuse of analysis faces, copied from a synth --stats file.
+struct ReuseEval {
+  int level = 0;
+  double max = 0, mean = 0, never_used = 0;
+};
+
+struct EvalReport {
+  int levels = 0;
+  bool multilevel = false;
+  std::string note;  ///< why only the finest level was measured
+  std::string result_source;
+  std::int64_t result_faces = 0, sample_faces = 0;  ///< finest faces, all signals / both grids
+  double histogram_w1 = kNaN;       ///< 0-255 units
+  double histogram_emd_rgb = kNaN;  ///< 0-255 units
+  int emd_bins = 0;
+  std::int64_t emd_bins_result = 0, emd_bins_sample = 0;  ///< non-empty bins
+  std::vector<LevelEval> per_level;
+  // From a synth --stats file (add_synth_stats).
+  bool has_stats = false;
+  std::string method;
+  double synth_seconds = kNaN, synth_histogram_w1 = kNaN;
+  std::vector<ReuseEval> reuse;
+  std::vector<std::string> warnings;
+  double seconds = 0;
+};
+
+/// Measures `result` against `exemplar`. A multilevel result must have the exemplar's number
+/// of levels; a finest-only one is compared with the exemplar's finest level.
+/// \throw InvalidArgument levels that disagree, options out of range.
+EvalReport evaluate(const Exemplar& exemplar, const ResultTexture& result, const EvalOptions& options = {});
+
+/// Copies method, time and per-level reuse from the JSON a `surftex synth --stats` run wrote.
+/// \throw FormatError text that is not such a document.
+void add_synth_stats(EvalReport& report, const std::string& stats_json);
+
+/// The whole `surftex eval` job.
+struct EvalJob {
+  std::string sample;  ///< the sample image given to synth
+  std::string result;  ///< .ply with face colours, or a planar .png
+  std::optional<std::string> stats;
+  int levels = 0;  ///< K; 0: the stats file's, else 4
+  std::vector<int> neighbourhood_sizes;  ///< as synth's --neighbourhood (empty: 12, 36, ...)
+  EvalOptions options;
+};
+
+/// Loads the sample exactly as synth does (prepare_sample, Exemplar), the result and the
+/// stats, and evaluates. \throw IoError, FormatError, InvalidArgument, TopologyError.
+EvalReport run_eval_job(const EvalJob& job);
+
+std::string eval_json(const EvalReport& report);  ///< one JSON object (NaN as null)
+std::string eval_text(const EvalReport& report);  ///< a short table for people
+
+}  // namespace surftex
