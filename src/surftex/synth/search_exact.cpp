@@ -525,25 +525,21 @@ inline void ExactSearch::prefetch_leaf(int c) const {
   for (std::size_t i = 0; i < lines; ++i) __builtin_prefetch(base + i * kLanes);
 }
 
-// Unmasked query: depth-first descent of the kd-tree, nearer child first, skipping every
-// node whose bound times the smallest factor exceeds the best found. Returns whether the
-// leaf limit stopped it.
-bool ExactSearch::descend(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const {
+// Unmasked query, exact: depth-first descent of the kd-tree, nearer child first, skipping
+// every node whose bound times the smallest factor exceeds the best found.
+void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   s.stack.clear();
   s.stack.emplace_back(0.f, 0);
-  int leaves = 0;
   while (!s.stack.empty()) {
     const auto [b, n] = s.stack.back();
     s.stack.pop_back();
     if (s.prune && static_cast<double>(b) > threshold(best.penalised, s.fmin)) continue;
     const Node& nd = nodes_[n];
     if (nd.leaf >= 0) {
-      if (max_leaves > 0 && leaves >= max_leaves) return true;
       // The leaf's smallest factor can rule it out without looking at its members.
       if (s.prune && p.counts && static_cast<double>(b) > threshold(best.penalised, min_factor(nd.leaf, p, s.fmin)))
         continue;
       scan_cluster(nd.leaf, q, p, s, best);
-      ++leaves;
       continue;
     }
     const std::int32_t c1 = n + 1, c2 = nd.second;
@@ -559,6 +555,47 @@ bool ExactSearch::descend(const Query& q, const Penalty& p, int max_leaves, Scra
     } else {
       if (b1 <= t) s.stack.emplace_back(b1, c1);
       if (b2 <= t) s.stack.emplace_back(b2, c2);
+    }
+  }
+}
+
+// Unmasked query, limited: best-first descent of the kd-tree (a heap of nodes by bound; a
+// child's box lies in its parent's, so its bound is no smaller and leaves come out in
+// increasing bound), stopping when the smallest bound times the smallest factor exceeds the
+// best found or after max_leaves leaves. The leaves counted are the max_leaves of smallest
+// bound whether scanned or ruled out, a set that depends on the query alone, so the result is
+// the best of their members: one more count on another candidate only makes that candidate
+// worse, which the speculative pass relies on. Returns whether the limit stopped it.
+bool ExactSearch::descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const {
+  auto& heap = s.stack;  // min-heap on the bound
+  const auto later = [](const std::pair<float, std::int32_t>& a, const std::pair<float, std::int32_t>& b) {
+    return a.first > b.first || (a.first == b.first && a.second > b.second);
+  };
+  heap.clear();
+  heap.emplace_back(0.f, 0);
+  int leaves = 0;
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), later);
+    const auto [b, n] = heap.back();
+    heap.pop_back();
+    if (s.prune && static_cast<double>(b) > threshold(best.penalised, s.fmin)) break;
+    const Node& nd = nodes_[n];
+    if (nd.leaf >= 0) {
+      if (max_leaves > 0 && leaves >= max_leaves) return true;
+      ++leaves;
+      // The leaf's smallest factor can rule it out without looking at its members.
+      if (s.prune && p.counts && static_cast<double>(b) > threshold(best.penalised, min_factor(nd.leaf, p, s.fmin)))
+        continue;
+      scan_cluster(nd.leaf, q, p, s, best);
+      continue;
+    }
+    const float t = s.prune ? threshold_f(best.penalised, s.fmin) : kInf;
+    for (const std::int32_t c : {n + 1, nd.second}) {
+      const float bc = node_bound(c, s);
+      if (bc > t) continue;
+      if (nodes_[c].leaf >= 0) prefetch_leaf(nodes_[c].leaf);
+      heap.emplace_back(bc, c);
+      std::push_heap(heap.begin(), heap.end(), later);
     }
   }
   return false;
@@ -685,7 +722,10 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves) cons
       s.res1[r] = static_cast<float>(std::sqrt(t1));
       s.res2[r] = static_cast<float>(std::sqrt(t2));
     }
-    limited = descend(q, p, max_leaves, s, best);
+    if (max_leaves > 0)
+      limited = descend_limited(q, p, max_leaves, s, best);
+    else
+      descend(q, p, s, best);
   }
   n_queries_.fetch_add(1, std::memory_order_relaxed);
   if (q.has_wildcards) n_masked_.fetch_add(1, std::memory_order_relaxed);

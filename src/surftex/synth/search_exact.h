@@ -92,7 +92,8 @@ class ExactSearch : public NeighbourSearch {
   float node_bound(std::int32_t n, const Scratch& s) const;
   void prefetch_leaf(int c) const;
   double min_factor(int c, const Penalty& p, double floor) const;
-  bool descend(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
+  void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+  bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   void scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
