@@ -20,21 +20,26 @@ surftex_test(test_image test_image.cpp)
 find_package(PNG REQUIRED)
 find_package(JPEG REQUIRED)
 target_link_libraries(test_image PRIVATE PNG::PNG JPEG::JPEG)
-surftex_test(test_mesh_io test_mesh_io.cpp)
-# The test writes its format copies with independent writers: assimp's exporters, CGAL's PLY/OFF.
-target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
 surftex_test(test_export test_export.cpp)
-target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written
-surftex_test(test_remesh test_remesh.cpp)
-target_link_libraries(test_remesh PRIVATE nlohmann_json::nlohmann_json)
+surftex_test(test_pyramid test_pyramid.cpp)
 # Not a test: prints the per-step remeshing table of docs/remeshing.md.
 add_executable(remesh_stats remesh_stats.cpp)
 target_link_libraries(remesh_stats PRIVATE surftex)
 target_compile_definitions(remesh_stats PRIVATE SURFTEX_SHARED_DATA="${SURFTEX_SHARED_DATA}")
+surftex_test(test_mesh_io test_mesh_io.cpp)
+# The test writes its format copies with independent writers: assimp's exporters, CGAL's PLY/OFF.
+target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
+target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written
+surftex_test(test_synth test_synth.cpp)
+surftex_test(test_cli test_cli.cpp)
+target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(test_cli surftex_cli)
 # Not a test: the helper of scripts/report.sh (make report): sample reduction, HTML and tables.
 add_executable(report_tool ${PROJECT_SOURCE_DIR}/tools/report_tool.cpp)
 target_link_libraries(report_tool PRIVATE surftex nlohmann_json::nlohmann_json)
 surftex_test(test_eval test_eval.cpp)
 target_link_libraries(test_eval PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(test_eval surftex_cli)
+surftex_test(test_remesh test_remesh.cpp)
+target_link_libraries(test_remesh PRIVATE nlohmann_json::nlohmann_json)
 surftex_test(test_search test_search.cpp)
