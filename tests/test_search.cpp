@@ -72,6 +72,14 @@ Query make_query(const std::vector<float>& v, int n, const std::vector<bool>& mi
   return q;
 }
 
+// One OpenMP thread while alive: the reference's per-query threads only slow the direct
+// comparisons down (their result does not depend on them).
+struct OneThread {
+  int saved = omp_get_max_threads();
+  OneThread() { omp_set_num_threads(1); }
+  ~OneThread() { omp_set_num_threads(saved); }
+};
+
 void expect_same(const Match& a, const Match& b, const std::string& what) {
   EXPECT_EQ(a.candidate, b.candidate) << what;
   EXPECT_EQ(a.rotation, b.rotation) << what;
@@ -141,6 +149,7 @@ void expect_identical(const SynthesisResult& a, const SynthesisResult& b, const 
 }  // namespace
 
 TEST(ExactSearch, MatchesBruteOnEveryQuery) {
+  const OneThread one;
   const Exemplar& ex = small_exemplar(3);
   for (int k : {0, 2}) {  // 12-face (dim 36) and 36-face (dim 108) neighbourhoods
     const CandidateSet& C = ex.candidates(k);
@@ -155,7 +164,41 @@ TEST(ExactSearch, MatchesBruteOnEveryQuery) {
   }
 }
 
+TEST(ExactSearch, TrackedCountsGiveTheSameMatches) {
+  const OneThread one;
+  // As in a pass: counts rise (the matches' and random ones, so that c_min rises past the
+  // tracked minima too), the tracking is refreshed every 120 queries.
+  for (int level : {0, 2}) {
+  const CandidateSet& C = small_exemplar(3).candidates(level);
+  const ExactSearch exact(C);
+  const BruteForceSearch brute(C);
+  UsageCounter usage(C.size(), penalty_table(2.0));
+  Rng rng(17);
+  for (int i = 0; i < 700; ++i) {
+    if (i % 120 == 0) exact.track_counts(usage.counts().data());
+    // Between two candidates: no candidate is much nearer than the others.
+    std::vector<float> v(C.dim);
+    const float* a = C.feature(rng.below(C.size()));
+    const float* b = C.feature(rng.below(C.size()));
+    for (int t = 0; t < C.dim; ++t) v[t] = 0.5f * (a[t] + b[t]);
+    const Query q = make_query(v, C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
+    const Match m = exact.find(q, usage.penalty());
+    expect_same(m, brute.find(q, usage.penalty()), "query " + std::to_string(i));
+    usage.add(static_cast<std::size_t>(m.candidate));
+    for (int k = 0; k < 3; ++k) usage.add(rng.below(C.size()));
+    if (i % 120 == 1) {  // c_min rises between two refreshes, past the tracked minima
+      const std::uint32_t low = usage.c_min();
+      for (std::size_t c = 0; c < C.size(); ++c)
+        if (usage.counts()[c] == low) usage.add(c);
+    }
+  }
+  EXPECT_GT(usage.c_min(), 0u);
+  exact.track_counts(nullptr);
+  }
+}
+
 TEST(ExactSearch, TiesGoToTheLowestIndex) {
+  const OneThread one;
   // Every candidate twice (rows i and i + n equal): the reference picks the lower copy, and
   // with counts on the lower copy the upper one.
   const CandidateSet& C0 = small_exemplar(3).candidates(2);
@@ -194,6 +237,7 @@ TEST(ExactSearch, RejectsMismatchedQueries) {
 }
 
 TEST(ApproxSearch, UnlimitedIsExactAndLimitedIsValid) {
+  const OneThread one;
   const CandidateSet& C = small_exemplar(3).candidates(2);
   ApproxSearchOptions o;
   o.max_leaves = 1 << 30;

@@ -3,15 +3,34 @@
 #include <algorithm>
 #include <omp.h>
 
+#include "surftex/synth/search_exact.h"
+
 namespace surftex {
 
 namespace {
 
+// The exact search can bound subtrees by their smallest count when told the counts only rise
+// (ExactSearch::track_counts), which holds during a pass; refreshed every `kTrackEvery` faces.
+constexpr std::int64_t kTrackEvery = 256;
+
+struct Tracking {
+  const ExactSearch* exact;
+  explicit Tracking(const NeighbourSearch& s) : exact(dynamic_cast<const ExactSearch*>(&s)) {}
+  void refresh(const UsageCounter& u) const {
+    if (exact) exact->track_counts(u.counts().data());
+  }
+  ~Tracking() {
+    if (exact) exact->track_counts(nullptr);
+  }
+};
+
 void run_sequential(const MatchingPass& pass, const std::vector<std::int32_t>& order, std::int64_t from,
                     const NeighbourSearch& search, UsageCounter& usage) {
   Query q;
+  const Tracking tracking(search);
   const std::int64_t n = static_cast<std::int64_t>(order.size());
   for (std::int64_t i = from; i < n; ++i) {
+    if ((i - from) % kTrackEvery == 0) tracking.refresh(usage);
     const Index f = order[i];
     pass.build_query(f, q);
     const Match m = search.find(q, usage.penalty());
@@ -69,8 +88,10 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   std::vector<Match> found(static_cast<std::size_t>(B));
   Query q;
   const int size = pass.reads->size;
+  const Tracking tracking(search);
   for (std::int64_t s = 0, batch = 0; s < n; s += B, ++batch) {
     const std::int64_t e = std::min(n, s + B);
+    tracking.refresh(usage);
     const Penalty p0 = usage.penalty();
     const std::uint32_t c_min0 = usage.c_min();
     #pragma omp parallel for schedule(dynamic, 1)

@@ -150,9 +150,20 @@ struct ExactSearch::Scratch {
     float a[3];  // squared distance over coordinates [0, dims2) per rotation
   };
   std::vector<Survivor> survivors;
+  struct Entry {
+    float all;    // bound of every candidate below the node
+    float low;    // bound of those with the tracked minimum count (tracked descents only)
+    std::int32_t node;
+    float key;    // the smaller of the two: nearer child first
+  };
+  std::vector<Entry> dfs;
   std::vector<std::pair<float, std::int32_t>> stack, order;
   std::vector<float> lb;
   std::vector<double> tmp;
+  static constexpr std::size_t kThr = 8;
+  float thr[kThr] = {};  // lane_thresholds' table, for best penalised distance thr_best
+  double thr_best = std::numeric_limits<double>::quiet_NaN();
+  const std::vector<double>* thr_table = nullptr;
   double fmin = 1;    // smallest factor any candidate can have
   bool prune = true;  // false when the penalty table or the weights do not allow pruning
   std::uint64_t exact = 0, visits = 0, lanes = 0;
@@ -441,8 +452,10 @@ inline Lanes stage_bound(Lanes a0, Lanes a1, Lanes a2, const float* q, const flo
 // Lower bound of every candidate below node n: min over rotations of the squared distance of
 // the query's first coordinates to the node's box plus the gap of the trailing norms.
 inline float ExactSearch::node_bound(std::int32_t n, const Scratch& s) const {
-  const float* b = &box_[static_cast<std::size_t>(n) * 2 * hs_];
-  const Node& nd = nodes_[n];
+  return box_bound(&box_[static_cast<std::size_t>(n) * 2 * hs_], nodes_[n].res_lo, nodes_[n].res_hi, s);
+}
+
+inline float ExactSearch::box_bound(const float* b, float res_lo, float res_hi, const Scratch& s) const {
   float best = kInf;
   for (int r = 0; r < 3; ++r) {
     const float* y = &s.yh[static_cast<std::size_t>(r) * hs_];
@@ -452,7 +465,7 @@ inline float ExactSearch::node_bound(std::int32_t n, const Scratch& s) const {
       const Lanes e = positive(vmax(load(b + k) - yk, yk - load(b + hs_ + k)));
       acc += e * e;
     }
-    const float g = std::max(0.f, std::max(nd.res_lo - s.res1[r], s.res1[r] - nd.res_hi));
+    const float g = std::max(0.f, std::max(res_lo - s.res1[r], s.res1[r] - res_hi));
     best = std::min(best, hsum(acc) + g * g);
   }
   return best;
@@ -471,16 +484,34 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
   const Cluster& cl = clusters_[c];
   s.survivors.clear();
   const float t1 = s.prune ? threshold_f(best.penalised, s.fmin) : kInf;
+  const bool per_lane = s.prune && p.counts;
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
     Lanes a0 = {}, a1 = {}, a2 = {};
     accumulate(&head_[lb0 * d1_], d1_, y0, y1, y2, a0, a1, a2);
-    if (!(hmin(stage_bound(a0, a1, a2, s.res1, &res1_[lb0])) <= t1)) continue;
+    const Lanes bound1 = stage_bound(a0, a1, a2, s.res1, &res1_[lb0]);
+    if (!(hmin(bound1) <= t1)) continue;
+    // Each lane's own threshold: its factor from its count (the penalty rules out most of
+    // the candidates a pass has already used).
+    Lanes tl;
+    if (per_lane) {
+      alignas(64) float th[kLanes];
+      lane_thresholds(lb0, p, best, s, th);
+      tl = load(th);
+      if (!(hmin(tl - bound1) >= 0.f)) {
+        const auto ok = bound1 <= tl;
+        bool any = false;
+        for (int l = 0; l < kLanes; ++l) any |= ok[l] != 0;
+        if (!any) continue;
+      }
+    } else {
+      tl = Lanes{} + t1;
+    }
     accumulate(&mid_[lb0 * (d2_ - d1_)], d2_ - d1_, y0 + d1_, y1 + d1_, y2 + d1_, a0, a1, a2);
     const Lanes bound = stage_bound(a0, a1, a2, s.res2, &res2_[lb0]);
-    if (!(hmin(bound) <= t1)) continue;
+    if (!(hmin(bound - tl) <= 0.f)) continue;
     for (int l = 0; l < kLanes; ++l)
-      if (bound[l] <= t1 && id_[lb0 + l] >= 0) {
+      if (bound[l] <= tl[l] && id_[lb0 + l] >= 0) {
         const std::size_t lane = lb0 + l;
         for (int k = 0; k < ts_; k += kLanes) __builtin_prefetch(&tail_[lane * ts_ + k]);
         s.survivors.push_back({lane, {a0[l], a1[l], a2[l]}});
@@ -506,6 +537,107 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
   }
 }
 
+// Refreshes s.thr (threshold by count - c_min, see lane_thresholds) for `best`; returns its size.
+int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const {
+  const std::vector<double>& table = *p.factor_sq;
+  const int K = static_cast<int>(std::min<std::size_t>(table.size(), Scratch::kThr));
+  if (s.thr_best != best.penalised || s.thr_table != &table) {
+    for (int d = 0; d < K; ++d) {
+      double f = table[d];
+      if (d == K - 1)
+        for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
+      s.thr[d] = threshold_f(best.penalised, f);
+    }
+    s.thr_best = best.penalised;
+    s.thr_table = &table;
+  }
+  return K;
+}
+
+void ExactSearch::track_counts(const std::uint32_t* counts) const {
+  tracked_ = nullptr;
+  if (!counts) return;
+  // Bottom-up (children follow their parent): each node's smallest count m, and the box and
+  // trailing-norm range of its candidates whose count is m (the union of its children's
+  // with the same m).
+  const std::size_t nn = nodes_.size(), w = 2 * static_cast<std::size_t>(hs_);
+  node_min_.resize(nn);
+  low_box_.resize(nn * w);
+  low_res_.resize(nn * 2);
+  for (std::size_t i = nn; i-- > 0;) {
+    const Node& nd = nodes_[i];
+    float* box = &low_box_[i * w];
+    float& rlo = low_res_[2 * i];
+    float& rhi = low_res_[2 * i + 1];
+    std::fill(box, box + hs_, kInf);
+    std::fill(box + hs_, box + w, -kInf);
+    rlo = kInf;
+    rhi = -kInf;
+    if (nd.leaf < 0) {
+      const std::uint32_t m = std::min(node_min_[i + 1], node_min_[nd.second]);
+      node_min_[i] = m;
+      for (const std::size_t c : {i + 1, static_cast<std::size_t>(nd.second)}) {
+        if (node_min_[c] != m) continue;
+        const float* cb = &low_box_[c * w];
+        for (std::size_t j = 0; j < static_cast<std::size_t>(hs_); ++j) {
+          box[j] = std::min(box[j], cb[j]);
+          box[hs_ + j] = std::max(box[hs_ + j], cb[hs_ + j]);
+        }
+        rlo = std::min(rlo, low_res_[2 * c]);
+        rhi = std::max(rhi, low_res_[2 * c + 1]);
+      }
+      continue;
+    }
+    const Cluster& cl = clusters_[nd.leaf];
+    const std::size_t l0 = static_cast<std::size_t>(cl.first_block) * kLanes;
+    const std::size_t l1 = l0 + static_cast<std::size_t>(cl.num_blocks) * kLanes;
+    std::uint32_t m = std::numeric_limits<std::uint32_t>::max();
+    for (std::size_t l = l0; l < l1; ++l)
+      if (id_[l] >= 0) m = std::min(m, counts[id_[l]]);
+    node_min_[i] = m;
+    for (std::size_t l = l0; l < l1; ++l) {
+      if (id_[l] < 0 || counts[id_[l]] != m) continue;
+      const std::size_t b = l / kLanes, ln = l % kLanes;
+      for (int j = 0; j < d1_; ++j) {
+        const float x = head_[(b * d1_ + j) * kLanes + ln];
+        box[j] = std::min(box[j], x);
+        box[hs_ + j] = std::max(box[hs_ + j], x);
+      }
+      rlo = std::min(rlo, res1_[l]);
+      rhi = std::max(rhi, res1_[l]);
+    }
+    for (int j = 0; j < d1_; ++j) {  // rounded outwards like the node boxes
+      box[j] -= 1e-6f * std::abs(box[j]) + 1e-7f;
+      box[hs_ + j] += 1e-6f * std::abs(box[hs_ + j]) + 1e-7f;
+    }
+    for (int j = d1_; j < hs_; ++j) {  // padding bounds nothing
+      box[j] = -kInf;
+      box[hs_ + j] = kInf;
+    }
+    rlo *= 1.f - 1e-6f;
+    rhi *= 1.f + 1e-6f;
+  }
+  tracked_ = counts;
+}
+
+// Per-lane thresholds of block lanes [lane0, lane0 + 16): threshold(best, factor of the
+// lane's candidate), from a small table by count - c_min refreshed when `best` changes; the
+// last entry stands for every larger difference with the smallest of the remaining factors
+// (a factor no larger than the lane's own, so the threshold is no smaller: conservative).
+void ExactSearch::lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s,
+                                  float* out) const {
+  const int K = ensure_thresholds(p, best, s);
+  const std::int32_t* ids = &id_[lane0];
+  for (int l = 0; l < kLanes; ++l) {
+    if (ids[l] < 0) {
+      out[l] = -kInf;
+      continue;
+    }
+    const std::uint32_t d = p.counts[ids[l]] - p.c_min;
+    out[l] = s.thr[d < static_cast<std::uint32_t>(K - 1) ? d : K - 1];
+  }
+}
+
 // The smallest penalty factor of the members of leaf c (stops early at `floor`).
 double ExactSearch::min_factor(int c, const Penalty& p, double floor) const {
   const Cluster& cl = clusters_[c];
@@ -526,36 +658,56 @@ inline void ExactSearch::prefetch_leaf(int c) const {
 }
 
 // Unmasked query, exact: depth-first descent of the kd-tree, nearer child first, skipping
-// every node whose bound times the smallest factor exceeds the best found.
+// every node that cannot hold a candidate whose bound times its factor is within the best
+// penalised distance found. Untracked: a node's bound against the table's smallest factor.
+// Tracked (track_counts, counts only rose since): the candidates of a node with its tracked
+// minimum count m lie in its low box and have a factor of at least f(m), the others one of at
+// least f(m + 1) (the table does not decrease); a node is out when neither part can win.
 void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const {
-  s.stack.clear();
-  s.stack.emplace_back(0.f, 0);
-  while (!s.stack.empty()) {
-    const auto [b, n] = s.stack.back();
-    s.stack.pop_back();
-    if (s.prune && static_cast<double>(b) > threshold(best.penalised, s.fmin)) continue;
-    const Node& nd = nodes_[n];
+  const bool tracked = s.prune && p.counts && p.counts == tracked_ &&
+                       std::is_sorted(p.factor_sq->begin(), p.factor_sq->end());
+  auto& stack = s.dfs;
+  stack.clear();
+  stack.push_back({0.f, -kInf, 0, 0});
+  // Whether entry e can still hold a winner: its full bound against the threshold of the
+  // factor of its second part (untracked: the smallest factor), its low box against the
+  // factor of its minimum.
+  auto open = [&](const Scratch::Entry& e) {
+    if (!s.prune) return true;
+    if (!tracked) return static_cast<double>(e.all) <= threshold(best.penalised, s.fmin);
+    const int K = ensure_thresholds(p, best, s);
+    // Differences to c_min, which may have risen past a stale m (0: the smallest factor).
+    const std::uint32_t m = node_min_[e.node];
+    const std::uint32_t d0 = m > p.c_min ? m - p.c_min : 0, d1 = m + 1 > p.c_min ? m + 1 - p.c_min : 0;
+    return e.low <= s.thr[std::min<std::uint32_t>(d0, K - 1)] || e.all <= s.thr[std::min<std::uint32_t>(d1, K - 1)];
+  };
+  while (!stack.empty()) {
+    const Scratch::Entry e = stack.back();
+    stack.pop_back();
+    if (e.node != 0 && !open(e)) continue;
+    const Node& nd = nodes_[e.node];
     if (nd.leaf >= 0) {
       // The leaf's smallest factor can rule it out without looking at its members.
-      if (s.prune && p.counts && static_cast<double>(b) > threshold(best.penalised, min_factor(nd.leaf, p, s.fmin)))
+      if (s.prune && p.counts && !tracked &&
+          static_cast<double>(e.all) > threshold(best.penalised, min_factor(nd.leaf, p, s.fmin)))
         continue;
       scan_cluster(nd.leaf, q, p, s, best);
       continue;
     }
-    const std::int32_t c1 = n + 1, c2 = nd.second;
-    const float b1 = node_bound(c1, s), b2 = node_bound(c2, s);
-    const float t = s.prune ? threshold_f(best.penalised, s.fmin) : kInf;
+    Scratch::Entry ch[2];
+    for (int i = 0; i < 2; ++i) {
+      const std::int32_t c = i == 0 ? e.node + 1 : nd.second;
+      ch[i] = {node_bound(c, s), kInf, c, 0.f};
+      if (tracked)
+        ch[i].low = box_bound(&low_box_[static_cast<std::size_t>(c) * 2 * hs_], low_res_[2 * c], low_res_[2 * c + 1], s);
+      ch[i].key = std::min(ch[i].low, ch[i].all);
+    }
     // Push the farther child first so that the nearer one is taken next; ask for the data
     // of a leaf about to be scanned.
-    const std::int32_t nearer = b1 <= b2 ? c1 : c2;
-    if (nodes_[nearer].leaf >= 0) prefetch_leaf(nodes_[nearer].leaf);
-    if (b1 <= b2) {
-      if (b2 <= t) s.stack.emplace_back(b2, c2);
-      if (b1 <= t) s.stack.emplace_back(b1, c1);
-    } else {
-      if (b1 <= t) s.stack.emplace_back(b1, c1);
-      if (b2 <= t) s.stack.emplace_back(b2, c2);
-    }
+    if (ch[1].key < ch[0].key) std::swap(ch[0], ch[1]);
+    if (nodes_[ch[0].node].leaf >= 0) prefetch_leaf(nodes_[ch[0].node].leaf);
+    for (int i = 1; i >= 0; --i)
+      if (open(ch[i])) stack.push_back(ch[i]);
   }
 }
 
@@ -682,6 +834,7 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves) cons
   thread_local Scratch s;
   const int D = dim_;
   s.exact = s.visits = s.lanes = 0;
+  s.thr_best = std::numeric_limits<double>::quiet_NaN();  // never equal: refresh on first use
   // Smallest factor a candidate can have: the table's minimum (1 for penalty_table).
   s.fmin = 1.0;
   s.prune = true;

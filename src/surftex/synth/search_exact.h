@@ -71,6 +71,12 @@ class ExactSearch : public NeighbourSearch {
   /// stops before the limit; with a limit it is the approximate search of search_approx.h.
   Match search(const Query& q, const Penalty& p, int max_leaves) const;
 
+  /// Lets the exact search bound whole subtrees by the smallest count below them. `counts`
+  /// (the UsageCounter's array) must only rise, and no search may run concurrently with this
+  /// call, until the next call; nullptr ends it (run_matching_pass calls it between batches
+  /// and at its end). Searches with another counts array ignore it. Results do not change.
+  void track_counts(const std::uint32_t* counts) const;
+
   std::size_t num_candidates() const { return n_; }
   int num_leaves() const { return static_cast<int>(clusters_.size()); }
   /// Share of the candidates' variance (about their mean) in the first `dims` directions.
@@ -90,8 +96,11 @@ class ExactSearch : public NeighbourSearch {
   };
   struct Scratch;
   float node_bound(std::int32_t n, const Scratch& s) const;
+  float box_bound(const float* box, float res_lo, float res_hi, const Scratch& s) const;
   void prefetch_leaf(int c) const;
   double min_factor(int c, const Penalty& p, double floor) const;
+  int ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const;
+  void lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s, float* out) const;
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
@@ -120,6 +129,12 @@ class ExactSearch : public NeighbourSearch {
   // beyond d1_ / d2_.
   std::vector<float> head_, mid_, tail_, feat_, res1_, res2_;
   std::vector<std::int32_t> id_;  // candidate index per lane, -1 for padding
+
+  // track_counts: per node, the smallest count m of its candidates when last tracked, and
+  // the box (as box_) and trailing-norm range of those with count m.
+  mutable std::vector<std::uint32_t> node_min_;
+  mutable std::vector<float> low_box_, low_res_;
+  mutable const std::uint32_t* tracked_ = nullptr;
 
   mutable std::atomic<std::uint64_t> n_queries_{0}, n_masked_{0}, n_clusters_{0}, n_lanes_{0}, n_exact_{0},
       n_limited_{0};

@@ -1,0 +1,266 @@
+// `make bench`: the paper's synthesis with the reference search (brute), the exact
+// accelerated one (exact) and the approximate one (approx), on planar targets of about 50k,
+// 200k and 1M finest faces from samples of 64, 128 and 256 px, fixed seed. One benchmark per
+// (sample, target, search); scripts/bench.sh runs each in its own process (so that the peak
+// resident memory is that run's), gathers the summaries into one JSON file and compares it
+// with bench/baseline.json.
+//
+// Counters: seconds per level (s_level0 ..), total synthesis seconds (s_total), finest-level
+// queries per second (qps_finest = finest faces / finest-level seconds, the index build of
+// that level included), index build of the finest level alone (s_index), peak RSS (MiB),
+// histogram W1 and mean neighbourhood distance of the output (0-255 units; see
+// docs/search.md), and an FNV-1a hash of the output's bytes (label) to compare brute and exact.
+//
+// Extra flags (before Google Benchmark's own):
+//   --summary=FILE    append one JSON object per benchmark run to FILE
+//   --compare BASE NEW  print a table of NEW against BASE (JSON arrays of such objects)
+#include <benchmark/benchmark.h>
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <omp.h>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "surftex/eval/metrics.h"
+#include "surftex/exemplar/exemplar.h"
+#include "surftex/image/image.h"
+#include "surftex/synth/search_exact.h"
+#include "surftex/synth/synthesize.h"
+#include "surftex/synth/targets.h"
+
+using namespace surftex;
+using nlohmann::json;
+
+namespace {
+
+std::string g_summary;  // --summary file
+
+struct Config {
+  std::string texture;  // file in textures/
+  int px = 0;           // its size (the sample as it is)
+  int plane = 0;        // plane_target size n
+  std::string label;    // "50k", "200k", "1M"
+  SearchKind kind = SearchKind::kExact;
+  std::string name;     // the benchmark's
+};
+
+const int kLevels = 4;
+
+std::string data_dir() {
+  if (const char* d = std::getenv("SURFTEX_DATA")) return d;
+  return SURFTEX_SHARED_DATA;
+}
+
+double peak_rss_mib() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;  // Linux: kilobytes
+}
+
+std::uint64_t fnv1a(const void* data, std::size_t n) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) {
+    h ^= p[i];
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// Query of face f from the final signal (as synthesize.cpp builds it); false if a position
+// is missing.
+bool complete_query(const Neighbourhoods& N, const FaceSignal& G, Index f, Query& q) {
+  const int n = N.size, p = n / 3, dim = 3 * n;
+  q.dim = dim;
+  q.rotated.assign(3 * dim, 0.f);
+  q.weight.assign(3 * dim, 1.f);
+  q.has_wildcards = false;
+  const Index* nb = N.of(f);
+  for (int t = 0; t < n; ++t)
+    if (nb[t] == kNone) return false;
+  for (int r = 0; r < 3; ++r)
+    for (int s = 0; s < 3; ++s)
+      for (int i = 0; i < p; ++i) {
+        const Index face = nb[((s + r) % 3) * p + i];
+        for (int c = 0; c < 3; ++c) q.rotated[r * dim + 3 * (s * p + i) + c] = G[face][c];
+      }
+  return true;
+}
+
+// Mean Euclidean distance (0-255 units) from the output's finest neighbourhoods (complete
+// ones, at most `max` evenly strided) to their nearest candidate, no penalty.
+double neighbourhood_distance(const Exemplar& ex, const FaceHierarchy& target, const FaceSignal& G,
+                              const ExactSearch& search, std::int64_t max) {
+  const int k = target.num_levels() - 1;
+  const HierarchyLevel& L = target.level(k);
+  const Neighbourhoods N = build_neighbourhoods(L.conn, L.num_faces(), ex.neighbourhood_sizes()[k]);
+  const std::int64_t nf = L.num_faces();
+  const std::int64_t step = std::max<std::int64_t>(1, nf / max);
+  double sum = 0;
+  std::int64_t n = 0;
+  #pragma omp parallel reduction(+ : sum, n)
+  {
+    Query q;
+    #pragma omp for schedule(dynamic, 64)
+    for (std::int64_t f = 0; f < nf; f += step)
+      if (complete_query(N, G, static_cast<Index>(f), q)) {
+        sum += std::sqrt(static_cast<double>(search.find(q, Penalty{}).raw)) * 255.0;
+        ++n;
+      }
+  }
+  return n ? sum / static_cast<double>(n) : 0.0;
+}
+
+void run_synthesis(benchmark::State& state, const Config& cfg) {
+  for (auto _ : state) {
+    int K = kLevels;
+    std::vector<std::string> warnings;
+    const Image sample = prepare_sample(load_image(data_dir() + "/textures/" + cfg.texture), K, warnings);
+    ExemplarOptions eo;
+    eo.levels = K;
+    const auto t0 = std::chrono::steady_clock::now();
+    const Exemplar ex(sample, eo);
+    const double s_exemplar = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const FaceHierarchy target = plane_target(cfg.plane, K);
+    const PyramidOps ops(target);
+    SynthesisOptions so;
+    so.search = cfg.kind;
+    so.seed = 1;
+    const auto t1 = std::chrono::steady_clock::now();
+    const SynthesisResult R = synthesize(ex, target, ops, so);
+    const double s_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    const double rss = peak_rss_mib();  // before the measurements below add their index
+
+    const auto t2 = std::chrono::steady_clock::now();
+    const ExactSearch index(ex.candidates(K - 1));
+    const double s_index = std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
+    state.counters["s_exemplar"] = s_exemplar;
+    state.counters["s_total"] = s_total;
+    for (int k = 0; k < K; ++k) state.counters["s_level" + std::to_string(k)] = R.levels[k].seconds;
+    state.counters["faces"] = static_cast<double>(target.finest().num_faces());
+    state.counters["candidates"] = static_cast<double>(ex.candidates(K - 1).size());
+    state.counters["qps_finest"] = target.finest().num_faces() / R.levels[K - 1].seconds;
+    state.counters["s_index"] = s_index;
+    state.counters["peak_rss_mib"] = rss;
+    state.counters["threads"] = omp_get_max_threads();
+    const std::vector<RGB> vals = ex.face_values(K - 1);
+    state.counters["w1"] = 255.0 * histogram_w1(R.G.back(), target.finest().area, vals, {});
+    state.counters["nbhd_dist"] = neighbourhood_distance(ex, target, R.G.back(), index, 20000);
+    const std::uint64_t h = fnv1a(R.G.back().data(), R.G.back().size() * sizeof(RGB));
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    state.SetLabel(hex);
+    state.SetIterationTime(s_total);
+    if (!g_summary.empty()) {
+      json j;
+      j["name"] = cfg.name;
+      j["texture"] = cfg.texture;
+      j["sample_px"] = cfg.px;
+      j["target"] = cfg.label;
+      j["search"] = to_string(cfg.kind);
+      j["output_hash"] = hex;
+      json levels = json::array();
+      for (int k = 0; k < K; ++k) levels.push_back(R.levels[k].seconds);
+      j["seconds_per_level"] = levels;
+      for (const char* c : {"s_exemplar", "s_total", "faces", "candidates", "qps_finest", "s_index", "peak_rss_mib",
+                            "threads", "w1", "nbhd_dist"})
+        j[c] = static_cast<double>(state.counters[c]);
+      std::ofstream(g_summary, std::ios::app) << j.dump() << "\n";
+    }
+  }
+}
+
+void register_all() {
+  struct S {
+    const char* texture;
+    int px;
+  };
+  // plane_target(n, 4) sizes for about 50k, 200k and 1M finest faces (measured: 50432,
+  // 200256 and 1006272 faces).
+  struct T {
+    const char* label;
+    int n;
+  };
+  const S samples[] = {{"burlwood.png", 64}, {"marble_pink.png", 128}, {"gravel.png", 256}};
+  const T targets[] = {{"50k", 165}, {"200k", 333}, {"1M", 753}};
+  for (const S& s : samples)
+    for (const T& t : targets) {
+      // 64 px: 50k only; 256 px: 50k and 200k; 128 px: all three (the linearity curve).
+      if (s.px == 64 && std::string(t.label) != "50k") continue;
+      if (s.px == 256 && std::string(t.label) == "1M") continue;
+      for (SearchKind kind : {SearchKind::kBrute, SearchKind::kExact, SearchKind::kApprox}) {
+        std::string tex = s.texture;
+        tex = tex.substr(0, tex.find('.'));
+        const std::string name = "synth/" + tex + std::to_string(s.px) + "/" + t.label + "/" + to_string(kind);
+        const Config c{s.texture, s.px, t.n, t.label, kind, name};
+        benchmark::RegisterBenchmark(name.c_str(), [c](benchmark::State& st) { run_synthesis(st, c); })
+            ->Iterations(1)
+            ->UseManualTime()
+            ->Unit(benchmark::kSecond);
+      }
+    }
+}
+
+// --compare: a table of NEW against BASE, matched by name.
+int compare(const std::string& base_path, const std::string& new_path) {
+  auto load = [](const std::string& p) {
+    std::ifstream in(p);
+    if (!in) throw std::runtime_error("cannot read " + p);
+    json j;
+    in >> j;
+    std::map<std::string, json> m;
+    for (const json& e : j["runs"]) m[e["name"].get<std::string>()] = e;
+    return m;
+  };
+  const auto base = load(base_path), now = load(new_path);
+  std::printf("%-42s %10s %10s %8s %10s %10s\n", "benchmark", "base s", "now s", "now/base", "now MiB", "qps");
+  for (const auto& [name, e] : now) {
+    const double s = e["s_total"].get<double>();
+    const auto it = base.find(name);
+    if (it == base.end()) {
+      std::printf("%-42s %10s %10.2f %8s %10.0f %10.0f\n", name.c_str(), "-", s, "new", e["peak_rss_mib"].get<double>(),
+                  e["qps_finest"].get<double>());
+      continue;
+    }
+    const double b = it->second["s_total"].get<double>();
+    std::printf("%-42s %10.2f %10.2f %8.2f %10.0f %10.0f%s\n", name.c_str(), b, s, s / b, e["peak_rss_mib"].get<double>(),
+                e["qps_finest"].get<double>(),
+                e["output_hash"] == it->second["output_hash"] ? "" : "  (output differs from baseline)");
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<char*> rest{argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    if (std::strncmp(argv[i], "--summary=", 10) == 0) {
+      g_summary = argv[i] + 10;
+    } else if (std::strcmp(argv[i], "--compare") == 0 && i + 2 < argc) {
+      try {
+        return compare(argv[i + 1], argv[i + 2]);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench: %s\n", e.what());
+        return 1;
+      }
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
+  register_all();
+  int n = static_cast<int>(rest.size());
+  benchmark::Initialize(&n, rest.data());
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# make bench: synthesis with the brute, exact and approximate searches (bench/bench_synthesis.cpp)
+# on planar targets of about 50k, 200k and 1M finest faces from 64, 128 and 256 px samples,
+# seed 1. Each benchmark runs in its own process (its peak memory is its own); the summaries
+# go to $OUT (default BUILD/bench_results.json), which is compared with bench/baseline.json.
+#
+# The brute force runs only where it ends within a few minutes on 2 cores: targets up to
+# BRUTE_MAX faces (default 200k) from samples up to BRUTE_MAX_PX px (default 128). The whole
+# run takes about 15 minutes on a quiet 2-core machine. Environment overrides:
+#   FILTER=regex      only the benchmarks whose name matches (e.g. FILTER=128/200k)
+#   BRUTE_MAX=50k     skip the 200k brute run (the longest, about 6 minutes)
+#   OUT=file          where the results go; UPDATE_BASELINE=1 also copies them to the baseline
+set -euo pipefail
+BUILD=${1:-build}
+cd "$(dirname "$0")/.."
+BIN="$BUILD/bench/bench_synthesis"
+[ -x "$BIN" ] || { echo "bench: $BIN is missing; run 'make build' first" >&2; exit 1; }
+OUT=${OUT:-$BUILD/bench_results.json}
+FILTER=${FILTER:-.}
+BRUTE_MAX=${BRUTE_MAX:-200k}
+BRUTE_MAX_PX=${BRUTE_MAX_PX:-128}
+
+size_of() { case "$1" in 50k) echo 50000 ;; 200k) echo 200000 ;; 1M) echo 1000000 ;; *) echo 0 ;; esac; }
+LINES=$(mktemp)
+trap 'rm -f "$LINES"' EXIT
+start=$(date +%s)
+for name in $("$BIN" --benchmark_list_tests | grep -E "$FILTER"); do
+  short=${name%%/iterations*}
+  IFS=/ read -r _ sample target search <<<"$short"
+  px=${sample//[!0-9]/}
+  if [ "$search" = brute ] && { [ "$(size_of "$target")" -gt "$(size_of "$BRUTE_MAX")" ] || [ "$px" -gt "$BRUTE_MAX_PX" ]; }; then
+    continue
+  fi
+  echo "bench: $short" >&2
+  "$BIN" --summary="$LINES" --benchmark_filter="^${short}/" --benchmark_format=console >&2
+done
+{
+  echo '{"machine": "'"$(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"'",'
+  echo ' "date": "'"$(date -u +%Y-%m-%dT%H:%M:%SZ)"'",'
+  echo ' "commit": "'"$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"'",'
+  echo ' "runs": ['
+  sed '$!s/$/,/' "$LINES"
+  echo ' ]}'
+} >"$OUT"
+echo "bench: $(($(date +%s) - start)) s; results in $OUT" >&2
+if [ -f bench/baseline.json ]; then
+  "$BIN" --compare bench/baseline.json "$OUT"
+fi
+if [ "${UPDATE_BASELINE:-0}" = 1 ]; then
+  cp "$OUT" bench/baseline.json
+  echo "bench: bench/baseline.json updated" >&2
+fi
