@@ -22,7 +22,7 @@ QUERIES=${QUERIES:-8000}
 METHODS=${METHODS:-"paper greedy no-replacement random-init wei-levoy triplanar"}
 TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
 MESHES=${MESHES:-"bunny mech_holes"}
-MESH_TEXTURES=${MESH_TEXTURES:-"burlwood walnut_burl gravel"}
+MESH_TEXTURES=${MESH_TEXTURES:-"burlwood walnut_burl"}
 
 for f in "$CLI" "$TOOL"; do
   [ -x "$f" ] || { echo "report: $f is missing; run 'make build' first" >&2; exit 1; }
@@ -34,6 +34,8 @@ M="$R/manifest.tsv"
 : > "$M"
 t_start=$(date +%s)
 runs=0
+commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+if [ -n "$(git status --porcelain --untracked-files=no 2>/dev/null)" ]; then commit="$commit (+ uncommitted changes)"; fi
 
 # sample NAME -> report/img/NAME_sample.png (reduced to SAMPLE_MAX), prints "note"
 prepare_sample() {
@@ -82,11 +84,12 @@ done
 
 total=$(( $(date +%s) - t_start ))
 {
-  printf 'meta\tcommit\t%s\n' "$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
+  printf 'meta\tcommit\t%s\n' "$commit"
   printf 'meta\tdate\t%s\n' "$(date -u +%Y-%m-%dT%H:%MZ)"
   printf 'meta\tsettings\tseed %s, K = %s, planar %s x %s, meshes %s faces, samples at most %s px, eval --queries %s\n' \
     "$SEED" "$LEVELS" "$PLANE" "$PLANE" "$FACES" "$SAMPLE_MAX" "$QUERIES"
-  printf 'meta\tmachine\t%s cores, %s runs in %s s\n' "$(nproc)" "$runs" "$total"
+  printf 'meta\tmachine\t%s cores, %s runs in %s s (load average at the end: %s)\n' "$(nproc)" "$runs" "$total" \
+    "$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo unknown)"
 } > "$M.meta"
 cat "$M.meta" "$M" > "$M.all" && mv "$M.all" "$M" && rm -f "$M.meta"
 "$TOOL" html "$M" "$R"

@@ -347,8 +347,10 @@ TEST(Eval, EveryMethodOnAMeshAndAPlaneThroughTheCli) {
   const std::string sample = dir.file("sample.png");
   save_png(resize_bilinear(texture("walnut_burl.png"), 24, 24), sample);
   const std::string sphere = test::shared_data("meshes/sphere.obj");
+  // Every method on the mesh; the plane (whose methods test_synth covers) with the paper's only.
   for (const std::string& m : method_names()) {
     for (const bool mesh : {true, false}) {
+      if (!mesh && m != "paper") continue;
       const std::string base = dir.file(m + (mesh ? "_mesh" : "_plane"));
       const std::string target = mesh ? "--mesh '" + sphere + "' --faces 3000" : "--plane 40";
       ASSERT_EQ(run_cli("synth --sample '" + sample + "' " + target + " --levels 3 --seed 5 --method " + m + " --out '" +
