@@ -5,7 +5,8 @@
 // resident memory is that run's), gathers the summaries into one JSON file and compares it
 // with bench/baseline.json.
 //
-// Counters: seconds per level (s_level0 ..), total synthesis seconds (s_total), finest-level
+// Counters: seconds per level (s_level0 ..), total synthesis seconds (s_total) and CPU
+// seconds of all threads (cpu_total: steadier than wall time on a shared machine), finest-level
 // queries per second (qps_finest = finest faces / finest-level seconds, the index build of
 // that level included), index build of the finest level alone (s_index), peak RSS (MiB),
 // histogram W1 and mean neighbourhood distance of the output (0-255 units; see
@@ -58,6 +59,13 @@ const int kLevels = 4;
 std::string data_dir() {
   if (const char* d = std::getenv("SURFTEX_DATA")) return d;
   return SURFTEX_SHARED_DATA;
+}
+
+// User + system CPU seconds of the whole process so far (all threads).
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 double peak_rss_mib() {
@@ -136,8 +144,10 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
     so.search = cfg.kind;
     so.seed = 1;
     const auto t1 = std::chrono::steady_clock::now();
+    const double c1 = cpu_seconds();
     const SynthesisResult R = synthesize(ex, target, ops, so);
     const double s_total = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    const double cpu_total = cpu_seconds() - c1;
     const double rss = peak_rss_mib();  // before the measurements below add their index
 
     const auto t2 = std::chrono::steady_clock::now();
@@ -145,6 +155,7 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
     const double s_index = std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count();
     state.counters["s_exemplar"] = s_exemplar;
     state.counters["s_total"] = s_total;
+    state.counters["cpu_total"] = cpu_total;
     for (int k = 0; k < K; ++k) state.counters["s_level" + std::to_string(k)] = R.levels[k].seconds;
     state.counters["faces"] = static_cast<double>(target.finest().num_faces());
     state.counters["candidates"] = static_cast<double>(ex.candidates(K - 1).size());
@@ -171,7 +182,7 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
       json levels = json::array();
       for (int k = 0; k < K; ++k) levels.push_back(R.levels[k].seconds);
       j["seconds_per_level"] = levels;
-      for (const char* c : {"s_exemplar", "s_total", "faces", "candidates", "qps_finest", "s_index", "peak_rss_mib",
+      for (const char* c : {"s_exemplar", "s_total", "cpu_total", "faces", "candidates", "qps_finest", "s_index", "peak_rss_mib",
                             "threads", "w1", "nbhd_dist"})
         j[c] = static_cast<double>(state.counters[c]);
       std::ofstream(g_summary, std::ios::app) << j.dump() << "\n";
@@ -222,19 +233,17 @@ int compare(const std::string& base_path, const std::string& new_path) {
     return m;
   };
   const auto base = load(base_path), now = load(new_path);
-  std::printf("%-42s %10s %10s %8s %10s %10s\n", "benchmark", "base s", "now s", "now/base", "now MiB", "qps");
+  auto num = [](const json& e, const char* k) { return e.contains(k) && e[k].is_number() ? e[k].get<double>() : NAN; };
+  std::printf("%-36s %9s %9s %9s %9s %8s %8s %9s\n", "benchmark", "base s", "now s", "base cpu", "now cpu", "cpu n/b",
+              "now MiB", "qps");
   for (const auto& [name, e] : now) {
-    const double s = e["s_total"].get<double>();
     const auto it = base.find(name);
-    if (it == base.end()) {
-      std::printf("%-42s %10s %10.2f %8s %10.0f %10.0f\n", name.c_str(), "-", s, "new", e["peak_rss_mib"].get<double>(),
-                  e["qps_finest"].get<double>());
-      continue;
-    }
-    const double b = it->second["s_total"].get<double>();
-    std::printf("%-42s %10.2f %10.2f %8.2f %10.0f %10.0f%s\n", name.c_str(), b, s, s / b, e["peak_rss_mib"].get<double>(),
-                e["qps_finest"].get<double>(),
-                e["output_hash"] == it->second["output_hash"] ? "" : "  (output differs from baseline)");
+    const json nobase;
+    const json& b = it == base.end() ? nobase : it->second;
+    const double bc = b.is_null() ? NAN : num(b, "cpu_total"), nc = num(e, "cpu_total");
+    std::printf("%-36s %9.2f %9.2f %9.2f %9.2f %8.2f %8.0f %9.0f%s\n", name.c_str(), b.is_null() ? NAN : num(b, "s_total"),
+                num(e, "s_total"), bc, nc, nc / bc, num(e, "peak_rss_mib"), num(e, "qps_finest"),
+                b.is_null() ? "  (new)" : (e["output_hash"] == b["output_hash"] ? "" : "  (output differs from baseline)"));
   }
   return 0;
 }

@@ -86,6 +86,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   std::vector<std::int64_t> cand_batch(usage.counts().size(), -1);         // batch that raised the count
   std::vector<Query> queries(static_cast<std::size_t>(B));
   std::vector<Match> found(static_cast<std::size_t>(B));
+  std::vector<std::pair<float, std::int32_t>> key(static_cast<std::size_t>(B));
   Query q;
   const int size = pass.reads->size;
   const Tracking tracking(search);
@@ -94,11 +95,23 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     tracking.refresh(usage);
     const Penalty p0 = usage.penalty();
     const std::uint32_t c_min0 = usage.c_min();
-    #pragma omp parallel for schedule(dynamic, 1)
-    for (std::int64_t i = s; i < e; ++i) {
-      Query& qi = queries[static_cast<std::size_t>(i - s)];
-      pass.build_query(order[i], qi);
-      found[static_cast<std::size_t>(i - s)] = search.find(qi, p0);
+    const std::int64_t nb = e - s;
+    #pragma omp parallel for schedule(static)
+    for (std::int64_t i = 0; i < nb; ++i) {
+      Query& qi = queries[static_cast<std::size_t>(i)];
+      pass.build_query(order[s + i], qi);
+      float sum = 0;
+      for (int t = 0; t < qi.dim; ++t) sum += qi.rotated[t];
+      key[static_cast<std::size_t>(i)] = {sum, static_cast<std::int32_t>(i)};
+    }
+    // Similar queries (by their mean value, roughly the first principal coordinate) one after
+    // the other on a thread read much of the same index data: a cache effect only, the
+    // results do not depend on the order.
+    std::sort(key.begin(), key.begin() + nb);
+    #pragma omp parallel for schedule(dynamic, 8)
+    for (std::int64_t j = 0; j < nb; ++j) {
+      const std::size_t i = static_cast<std::size_t>(key[static_cast<std::size_t>(j)].second);
+      found[i] = search.find(queries[i], p0);
     }
     for (std::int64_t i = s; i < e; ++i) {
       const Index f = order[i];

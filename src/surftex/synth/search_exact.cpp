@@ -820,8 +820,10 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   for (const auto& [b, c] : s.order) {
     if (s.prune && static_cast<double>(b) > threshold(best.penalised, s.fmin)) break;
     if (max_leaves > 0 && visits >= max_leaves) return true;
+    ++visits;  // counted even when ruled out below: the visited set depends on the query alone
+    // The leaf's smallest factor can rule it out without measuring its members.
+    if (s.prune && p.counts && static_cast<double>(b) > threshold(best.penalised, min_factor(c, p, s.fmin))) continue;
     scan_cluster_masked(c, q, p, s, best);
-    ++visits;
   }
   return false;
 }
