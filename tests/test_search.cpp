@@ -151,16 +151,20 @@ void expect_identical(const SynthesisResult& a, const SynthesisResult& b, const 
 TEST(ExactSearch, MatchesBruteOnEveryQuery) {
   const OneThread one;
   const Exemplar& ex = small_exemplar(3);
+  ExactSearchOptions small_leaves;  // a deeper tree than the default on these small sets
+  small_leaves.leaf_size = 8;
   for (int k : {0, 2}) {  // 12-face (dim 36) and 36-face (dim 108) neighbourhoods
-    const CandidateSet& C = ex.candidates(k);
-    const ExactSearch exact(C);
-    EXPECT_GT(exact.num_leaves(), 1);
-    check_against_brute(C, exact, 11 + k, 300, penalty_table(2.0));
-    check_against_brute(C, exact, 21 + k, 100, {1.0, std::numeric_limits<double>::infinity()});  // no replacement
-    const SearchCounters sc = exact.counters();
-    EXPECT_GT(sc.masked_queries, 0u);
-    // It prunes: far fewer reference evaluations than the brute force's one per candidate.
-    EXPECT_LT(sc.exact_evaluations, sc.queries * C.size() / 4) << "level " << k;
+    for (const ExactSearchOptions& o : {ExactSearchOptions{}, small_leaves}) {
+      const CandidateSet& C = ex.candidates(k);
+      const ExactSearch exact(C, o);
+      if (o.leaf_size == 8) EXPECT_GT(exact.num_leaves(), 8);
+      check_against_brute(C, exact, 11 + k, 300, penalty_table(2.0));
+      check_against_brute(C, exact, 21 + k, 100, {1.0, std::numeric_limits<double>::infinity()});  // no replacement
+      const SearchCounters sc = exact.counters();
+      EXPECT_GT(sc.masked_queries, 0u);
+      // It prunes: far fewer reference evaluations than the brute force's one per candidate.
+      EXPECT_LT(sc.exact_evaluations, sc.queries * C.size() / 4) << "level " << k;
+    }
   }
 }
 
@@ -169,31 +173,33 @@ TEST(ExactSearch, TrackedCountsGiveTheSameMatches) {
   // As in a pass: counts rise (the matches' and random ones, so that c_min rises past the
   // tracked minima too), the tracking is refreshed every 120 queries.
   for (int level : {0, 2}) {
-  const CandidateSet& C = small_exemplar(3).candidates(level);
-  const ExactSearch exact(C);
-  const BruteForceSearch brute(C);
-  UsageCounter usage(C.size(), penalty_table(2.0));
-  Rng rng(17);
-  for (int i = 0; i < 700; ++i) {
-    if (i % 120 == 0) exact.track_counts(usage.counts().data());
-    // Between two candidates: no candidate is much nearer than the others.
-    std::vector<float> v(C.dim);
-    const float* a = C.feature(rng.below(C.size()));
-    const float* b = C.feature(rng.below(C.size()));
-    for (int t = 0; t < C.dim; ++t) v[t] = 0.5f * (a[t] + b[t]);
-    const Query q = make_query(v, C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
-    const Match m = exact.find(q, usage.penalty());
-    expect_same(m, brute.find(q, usage.penalty()), "query " + std::to_string(i));
-    usage.add(static_cast<std::size_t>(m.candidate));
-    for (int k = 0; k < 3; ++k) usage.add(rng.below(C.size()));
-    if (i % 120 == 1) {  // c_min rises between two refreshes, past the tracked minima
-      const std::uint32_t low = usage.c_min();
-      for (std::size_t c = 0; c < C.size(); ++c)
-        if (usage.counts()[c] == low) usage.add(c);
+    const CandidateSet& C = small_exemplar(3).candidates(level);
+    ExactSearchOptions o;
+    o.leaf_size = 8;
+    const ExactSearch exact(C, o);
+    const BruteForceSearch brute(C);
+    UsageCounter usage(C.size(), penalty_table(2.0));
+    Rng rng(17);
+    for (int i = 0; i < 700; ++i) {
+      if (i % 120 == 0) exact.track_counts(usage.counts().data());
+      // Between two candidates: no candidate is much nearer than the others.
+      std::vector<float> v(C.dim);
+      const float* a = C.feature(rng.below(C.size()));
+      const float* b = C.feature(rng.below(C.size()));
+      for (int t = 0; t < C.dim; ++t) v[t] = 0.5f * (a[t] + b[t]);
+      const Query q = make_query(v, C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
+      const Match m = exact.find(q, usage.penalty());
+      expect_same(m, brute.find(q, usage.penalty()), "query " + std::to_string(i));
+      usage.add(static_cast<std::size_t>(m.candidate));
+      for (int k = 0; k < 3; ++k) usage.add(rng.below(C.size()));
+      if (i % 120 == 1) {  // c_min rises between two refreshes, past the tracked minima
+        const std::uint32_t low = usage.c_min();
+        for (std::size_t c = 0; c < C.size(); ++c)
+          if (usage.counts()[c] == low) usage.add(c);
+      }
     }
-  }
-  EXPECT_GT(usage.c_min(), 0u);
-  exact.track_counts(nullptr);
+    EXPECT_GT(usage.c_min(), 0u);
+    exact.track_counts(nullptr);
   }
 }
 
@@ -358,7 +364,9 @@ TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
       G[f] = ex.value(0, C.refs[m.candidate]);
       choice[f] = m.candidate;
     };
-    const ExactSearch search(C);
+    ExactSearchOptions o;  // a deep tree on this small set
+    o.leaf_size = 8;
+    const ExactSearch search(C, o);
     UsageCounter usage(C.size(), penalty_table(2.0));
     const int saved = omp_get_max_threads();
     omp_set_num_threads(threads);

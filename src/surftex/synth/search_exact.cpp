@@ -158,7 +158,7 @@ struct ExactSearch::Scratch {
   };
   std::vector<Entry> dfs;
   std::vector<std::pair<float, std::int32_t>> stack, order;
-  std::vector<float> lb;
+  std::vector<float> lb, dm;  // leaf bounds; masked distances to the leaf centroids (3 x leaves)
   std::vector<double> tmp;
   static constexpr std::size_t kThr = 8;
   float thr[kThr] = {};  // lane_thresholds' table, for best penalised distance thr_best
@@ -331,6 +331,7 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   feat_.assign(lanes * D, 0.f);
   res1_.assign(lanes, 0.f);
   res2_.assign(lanes, 0.f);
+  mu_dist_.assign(lanes, 0.f);
   id_.assign(lanes, -1);
   constexpr double kUp = 1.0 + 1e-6;  // radii rounded up on top of the search's margins
   #pragma omp parallel for schedule(dynamic, 16)
@@ -362,6 +363,7 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
       for (int t = 0; t < D; ++t) feat_[(b * D + t) * kLanes + l] = f[t];
       res1_[lane] = r1[a];
       res2_[lane] = r2[a];
+      mu_dist_[lane] = static_cast<float>(std::sqrt(sm) * kUp);
       id_[lane] = a;
     }
     mu_rad_[c] = static_cast<float>(murad * kUp);
@@ -389,6 +391,7 @@ SearchCounters ExactSearch::counters() const {
 
 std::size_t ExactSearch::memory_bytes() const {
   const std::size_t floats = head_.size() + mid_.size() + tail_.size() + feat_.size() + res1_.size() + res2_.size() +
+                             mu_dist_.size() +
                              mu_.size() + mu_rad_.size() + box_.size();
   return sizeof(float) * floats + sizeof(std::int32_t) * id_.size() + sizeof(double) * (basis_.size() + mean_.size()) +
          sizeof(Cluster) * clusters_.size() + sizeof(Node) * nodes_.size();
@@ -753,7 +756,10 @@ bool ExactSearch::descend_limited(const Query& q, const Penalty& p, int max_leav
   return false;
 }
 
-// Masked query: the weighted distance of every member, in the original coordinates.
+// Masked query, one leaf: per lane the triangle-inequality bound min_r (|q_r - mu|_w -
+// |a - mu|)_+^2 against the lane's own threshold (its factor); the blocks with a lane left get
+// the weighted distance of their members in the original coordinates, and the lanes that can
+// still win the reference's evaluation.
 void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   ++s.visits;
   const int D = dim_;
@@ -763,10 +769,27 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
   const float* w0 = q.weight.data();
   const float* w1 = w0 + D;
   const float* w2 = w1 + D;
+  const float dm0 = s.dm[c], dm1 = s.dm[mpad_ + c], dm2 = s.dm[2 * static_cast<std::size_t>(mpad_) + c];
+  const bool per_lane = s.prune && p.counts;
   const Cluster& cl = clusters_[c];
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
+    const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
+    Lanes tl;
+    if (per_lane) {
+      alignas(64) float th[kLanes];
+      lane_thresholds(lb0, p, best, s, th);
+      tl = load(th);
+    } else {
+      tl = Lanes{} + (s.prune ? threshold_f(best.penalised, s.fmin) : kInf);
+    }
+    if (s.prune) {
+      const Lanes md = load(&mu_dist_[lb0]);
+      const Lanes e0 = positive(dm0 - md), e1 = positive(dm1 - md), e2 = positive(dm2 - md);
+      const Lanes lb = vmin(e0 * e0, vmin(e1 * e1, e2 * e2));
+      if (!(hmin(lb - tl) <= 0.f)) continue;
+    }
     Lanes a0 = {}, a1 = {}, a2 = {};
-    const float* fb = &feat_[static_cast<std::size_t>(b) * D * kLanes];
+    const float* fb = &feat_[lb0 * D];
     for (int t = 0; t < D; ++t) {
       const Lanes ft = load(fb + static_cast<std::size_t>(t) * kLanes);
       const Lanes e0 = q0[t] - ft, e1 = q1[t] - ft, e2 = q2[t] - ft;
@@ -775,11 +798,10 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       a2 += w2[t] * (e2 * e2);
     }
     const Lanes dist = vmin(a0, vmin(a1, a2));
-    const float t1 = s.prune ? threshold_f(best.penalised, s.fmin) : kInf;
-    if (!(hmin(dist) <= t1)) continue;
+    if (!(hmin(dist - tl) <= 0.f)) continue;
     s.lanes += kLanes;
     for (int l = 0; l < kLanes; ++l)
-      if (dist[l] <= t1) evaluate(static_cast<std::size_t>(b) * kLanes + l, dist[l], q, p, s, best);
+      if (dist[l] <= tl[l]) evaluate(lb0 + l, dist[l], q, p, s, best);
   }
 }
 
@@ -794,6 +816,7 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   for (float x : q.weight)
     if (!(x >= 0.f && x <= 1.f)) s.prune = false;
   s.lb.resize(mpad_);
+  s.dm.resize(3 * static_cast<std::size_t>(mpad_));
   float* lb = s.lb.data();
   for (int g = 0; g < mpad_; g += kLanes) {
     const Lanes rad = load(&mu_rad_[g]);
@@ -807,7 +830,9 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
         const Lanes e = v[t] - load(&mu_[static_cast<std::size_t>(t) * mpad_ + g]);
         a += w[t] * (e * e);
       }
-      Lanes x = positive(vsqrt(a * static_cast<float>(1.0 - kRel)) - rad);
+      const Lanes dm = vsqrt(a * static_cast<float>(1.0 - kRel));
+      std::memcpy(&s.dm[static_cast<std::size_t>(r) * mpad_ + g], &dm, sizeof dm);
+      Lanes x = positive(dm - rad);
       x *= x;
       bound = r == 0 ? x : vmin(bound, x);
     }

@@ -44,7 +44,7 @@ namespace surftex {
 struct ExactSearchOptions {
   int dims = 16;                   ///< coordinates of the tree and of stage 1
   int dims2 = 32;                  ///< coordinates of stage 2 (clamped to [dims, dim])
-  int leaf_size = 32;              ///< most candidates per leaf
+  int leaf_size = 128;             ///< most candidates per leaf
   std::size_t pca_sample = 40000;  ///< candidates (evenly strided) used for the covariance
 };
 
@@ -128,6 +128,7 @@ class ExactSearch : public NeighbourSearch {
   // the others, feat_[(b * dim_ + t) * 16 + l] the features, res1_/res2_[lane] the norms
   // beyond d1_ / d2_.
   std::vector<float> head_, mid_, tail_, feat_, res1_, res2_;
+  std::vector<float> mu_dist_;  // per lane: distance of the features to the leaf centroid
   std::vector<std::int32_t> id_;  // candidate index per lane, -1 for padding
 
   // track_counts: per node, the smallest count m of its candidates when last tracked, and
