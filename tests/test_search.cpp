@@ -242,14 +242,20 @@ TEST(ExactSearch, RejectsMismatchedQueries) {
   EXPECT_THROW(ExactSearch(CandidateSet{}), InvalidArgument);
 }
 
-TEST(ApproxSearch, UnlimitedIsExactAndLimitedIsValid) {
+TEST(ApproxSearch, SlackOneIsExactAndTheBoundHolds) {
   const OneThread one;
   const CandidateSet& C = small_exemplar(3).candidates(2);
   ApproxSearchOptions o;
-  o.max_leaves = 1 << 30;
+  o.slack = 1.0;
   check_against_brute(C, ApproxSearch(C, o), 31, 100, penalty_table(2.0));
-  const ApproxSearch approx(C);  // the default limit
+  const ApproxSearch approx(C);  // the default slack
+  ApproxSearchOptions capped;
+  capped.index.leaf_size = 8;
+  capped.max_leaves = 1;
+  const ApproxSearch one_leaf(C, capped);
   const BruteForceSearch brute(C);
+  const std::vector<double> table = penalty_table(2.0);
+  std::vector<std::uint32_t> counts(C.size());
   Rng rng(5);
   int same = 0;
   for (int i = 0; i < 200; ++i) {
@@ -257,19 +263,33 @@ TEST(ApproxSearch, UnlimitedIsExactAndLimitedIsValid) {
     const float* base = C.feature(rng.below(C.size()));
     for (int t = 0; t < C.dim; ++t) v[t] = static_cast<float>(base[t] + 0.1 * (rng.uniform() - 0.5));
     const Query q = make_query(v, C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
-    const Match a = approx.find(q, Penalty{}), b = brute.find(q, Penalty{});
-    ASSERT_GE(a.candidate, 0);
-    ASSERT_LT(a.candidate, static_cast<std::int64_t>(C.size()));
-    float d;
-    int r;
-    best_rotation(q, C.feature(a.candidate), d, r);
-    EXPECT_EQ(d, a.raw);  // the reported distance is the candidate's true distance
-    EXPECT_GE(a.raw, b.raw);
-    same += a.candidate == b.candidate;
+    for (auto& c : counts) c = static_cast<std::uint32_t>(rng.below(3));
+    const Penalty p{counts.data(), 0, &table};
+    const Match b = brute.find(q, p);
+    for (const ApproxSearch* s : {&approx, &one_leaf}) {
+      const Match a = s->find(q, p);
+      ASSERT_GE(a.candidate, 0);
+      ASSERT_LT(a.candidate, static_cast<std::int64_t>(C.size()));
+      float d;
+      int r;
+      best_rotation(q, C.feature(a.candidate), d, r);
+      EXPECT_EQ(d, a.raw);  // the reported distance is the candidate's true distance
+      EXPECT_EQ(a.penalised, static_cast<double>(d) * p.factor(a.candidate));
+      EXPECT_GE(a.penalised, b.penalised);
+      if (s == &approx) {
+        // The (1 + e) guarantee, with the search's own float margin.
+        EXPECT_LE(a.penalised, b.penalised / 0.7 * 1.001 + 1e-6);
+        same += a.candidate == b.candidate;
+      }
+    }
   }
-  EXPECT_GT(approx.index().counters().probe_limited, 0u);
-  EXPECT_GT(same, 120);  // mostly the exact answer
-  EXPECT_THROW(ApproxSearch(C, ApproxSearchOptions{{}, 0}), InvalidArgument);
+  EXPECT_GT(one_leaf.index().counters().probe_limited, 0u);
+  EXPECT_GT(same, 60);  // often the exact answer
+  for (double bad : {0.0, 1.5}) {
+    ApproxSearchOptions o2;
+    o2.slack = bad;
+    EXPECT_THROW(ApproxSearch(C, o2), InvalidArgument);
+  }
 }
 
 TEST(SearchSynthesis, ExactEqualsBruteOnPlanesAndMeshes) {

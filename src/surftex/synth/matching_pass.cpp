@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <omp.h>
 
+#include "surftex/synth/search_approx.h"
 #include "surftex/synth/search_exact.h"
 
 namespace surftex {
@@ -15,7 +16,9 @@ constexpr std::int64_t kTrackEvery = 256;
 
 struct Tracking {
   const ExactSearch* exact;
-  explicit Tracking(const NeighbourSearch& s) : exact(dynamic_cast<const ExactSearch*>(&s)) {}
+  explicit Tracking(const NeighbourSearch& s) : exact(dynamic_cast<const ExactSearch*>(&s)) {
+    if (const auto* a = dynamic_cast<const ApproxSearch*>(&s)) exact = &a->index();
+  }
   void refresh(const UsageCounter& u) const {
     if (exact) exact->track_counts(u.counts().data());
   }
@@ -57,7 +60,10 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   // table: penalty_table with base >= 1), and the read sets of the faces.
   const std::vector<double>* table = usage.penalty().factor_sq;
   const bool monotone = table && std::is_sorted(table->begin(), table->end());
-  if (omp_get_max_threads() <= 1 || omp_in_parallel() || !pass.reads || !monotone || n < 2) {
+  // Batched whatever the number of threads (one thread too): for the exact searches batches
+  // give the sequential result (below); for the approximate one, whose answer may depend on
+  // other candidates' counts, they make the result a function of the batch size alone.
+  if (omp_in_parallel() || !pass.reads || !monotone || n < 2) {
     run_sequential(pass, order, 0, search, usage);
     if (stats) *stats = local;
     return;

@@ -37,13 +37,14 @@ struct PassStats {
 
 /// Runs the pass over `order`, using `search` and adding every choice to `usage`.
 ///
-/// With more than one OpenMP thread (and `reads` set, and a non-decreasing penalty table) the
-/// pass is speculative: batches of faces are searched in parallel against the state at the
-/// start of the batch and committed in order, and a face whose result could differ from the
-/// sequential one is searched again at its turn (see matching_pass.cpp for the proof). The
-/// output is the sequential definition's, whatever the number of threads. `search.find` and
-/// `build_query` are then called concurrently; `commit` and `progress` only from the calling
-/// thread, in order.
+/// With `reads` set and a non-decreasing penalty table the pass is speculative, on all OpenMP
+/// threads: batches of speculative_batch_size(n) faces are searched in parallel against the
+/// state at the start of the batch and committed in order, and a face whose result could differ
+/// from the sequential one is searched again at its turn (see matching_pass.cpp for the proof).
+/// With an exact search (brute, exact) the output is the sequential definition's; with the
+/// approximate one it is a function of the batch size; either way it does not depend on the
+/// number of threads. `search.find` and `build_query` are called concurrently; `commit` and
+/// `progress` only from the calling thread, in order.
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
                        const NeighbourSearch& search, UsageCounter& usage, PassStats* stats = nullptr);
 

@@ -1,8 +1,9 @@
-// Approximate penalised search (SearchKind::kApprox): the exact search's index (PCA bounds
-// over k-means leaves, search_exact.h) visiting at most `max_leaves` leaves per query,
-// in increasing lower bound (an inverted-file search with a probe limit). Queries whose exact
-// search ends within the limit get the exact answer; the others the best candidate of the
-// visited leaves, penalty included. See docs/search.md for the measured quality loss.
+// Approximate penalised search (SearchKind::kApprox): the exact search (search_exact.h) with
+// a slack: a candidate is ruled out as soon as its lower bound exceeds `slack` times what it
+// would need to win, so the match's penalised distance is at most 1 / slack times the best
+// one (a (1 + e)-approximate nearest neighbour with 1 + e = 1 / slack, penalty included). The
+// chosen candidate is still measured with the reference's raw_distance. Optionally capped at
+// `max_leaves` leaves. See docs/search.md for the measured speed and quality loss.
 #pragma once
 
 #include "surftex/synth/search_exact.h"
@@ -11,18 +12,20 @@ namespace surftex {
 
 struct ApproxSearchOptions {
   ExactSearchOptions index;
-  int max_leaves = 6;  ///< leaves visited per query (at least 1)
+  double slack = 0.7;  ///< in (0, 1]; 1 is the exact search
+  int max_leaves = 0;  ///< leaves visited per query (0: no cap)
 };
 
 class ApproxSearch : public NeighbourSearch {
  public:
+  /// Throws InvalidArgument for a slack outside (0, 1] or a negative leaf cap.
   explicit ApproxSearch(const CandidateSet& candidates, const ApproxSearchOptions& options = {});
   Match find(const Query& q, const Penalty& p) const override;
   const ExactSearch& index() const { return index_; }
 
  private:
   ExactSearch index_;
-  int max_leaves_;
+  ApproxSearchOptions o_;
 };
 
 }  // namespace surftex

@@ -164,6 +164,7 @@ struct ExactSearch::Scratch {
   float thr[kThr] = {};  // lane_thresholds' table, for best penalised distance thr_best
   double thr_best = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double>* thr_table = nullptr;
+  double slack = 1;   // bounds are compared with slack * best (1: exact)
   double fmin = 1;    // smallest factor any candidate can have
   bool prune = true;  // false when the penalty table or the weights do not allow pruning
   std::uint64_t exact = 0, visits = 0, lanes = 0;
@@ -404,7 +405,7 @@ inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, 
   const std::int64_t a = id_[lane];
   if (a < 0) return;
   const double f = p.factor(static_cast<std::size_t>(a));
-  if (s.prune && static_cast<double>(dist) > threshold(best.penalised, f)) return;
+  if (s.prune && static_cast<double>(dist) > threshold(s.slack * best.penalised, f)) return;
   float dd;
   int r;
   best_rotation(q, c_->feature(static_cast<std::size_t>(a)), dd, r);
@@ -486,7 +487,7 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
   const float* y2 = y1 + D;
   const Cluster& cl = clusters_[c];
   s.survivors.clear();
-  const float t1 = s.prune ? threshold_f(best.penalised, s.fmin) : kInf;
+  const float t1 = s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf;
   const bool per_lane = s.prune && p.counts;
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
@@ -536,7 +537,7 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     if (!(dist <= t)) continue;
     const double before = best.penalised;
     evaluate(sv.lane, dist, q, p, s, best);
-    if (s.prune && best.penalised != before) t = threshold_f(best.penalised, s.fmin);
+    if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
   }
 }
 
@@ -549,7 +550,7 @@ int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch&
       double f = table[d];
       if (d == K - 1)
         for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
-      s.thr[d] = threshold_f(best.penalised, f);
+      s.thr[d] = threshold_f(s.slack * best.penalised, f);
     }
     s.thr_best = best.penalised;
     s.thr_table = &table;
@@ -677,7 +678,7 @@ void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& b
   // factor of its minimum.
   auto open = [&](const Scratch::Entry& e) {
     if (!s.prune) return true;
-    if (!tracked) return static_cast<double>(e.all) <= threshold(best.penalised, s.fmin);
+    if (!tracked) return static_cast<double>(e.all) <= threshold(s.slack * best.penalised, s.fmin);
     const int K = ensure_thresholds(p, best, s);
     // Differences to c_min, which may have risen past a stale m (0: the smallest factor).
     const std::uint32_t m = node_min_[e.node];
@@ -692,7 +693,7 @@ void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& b
     if (nd.leaf >= 0) {
       // The leaf's smallest factor can rule it out without looking at its members.
       if (s.prune && p.counts && !tracked &&
-          static_cast<double>(e.all) > threshold(best.penalised, min_factor(nd.leaf, p, s.fmin)))
+          static_cast<double>(e.all) > threshold(s.slack * best.penalised, min_factor(nd.leaf, p, s.fmin)))
         continue;
       scan_cluster(nd.leaf, q, p, s, best);
       continue;
@@ -733,18 +734,18 @@ bool ExactSearch::descend_limited(const Query& q, const Penalty& p, int max_leav
     std::pop_heap(heap.begin(), heap.end(), later);
     const auto [b, n] = heap.back();
     heap.pop_back();
-    if (s.prune && static_cast<double>(b) > threshold(best.penalised, s.fmin)) break;
+    if (s.prune && static_cast<double>(b) > threshold(s.slack * best.penalised, s.fmin)) break;
     const Node& nd = nodes_[n];
     if (nd.leaf >= 0) {
       if (max_leaves > 0 && leaves >= max_leaves) return true;
       ++leaves;
       // The leaf's smallest factor can rule it out without looking at its members.
-      if (s.prune && p.counts && static_cast<double>(b) > threshold(best.penalised, min_factor(nd.leaf, p, s.fmin)))
+      if (s.prune && p.counts && static_cast<double>(b) > threshold(s.slack * best.penalised, min_factor(nd.leaf, p, s.fmin)))
         continue;
       scan_cluster(nd.leaf, q, p, s, best);
       continue;
     }
-    const float t = s.prune ? threshold_f(best.penalised, s.fmin) : kInf;
+    const float t = s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf;
     for (const std::int32_t c : {n + 1, nd.second}) {
       const float bc = node_bound(c, s);
       if (bc > t) continue;
@@ -780,7 +781,7 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       lane_thresholds(lb0, p, best, s, th);
       tl = load(th);
     } else {
-      tl = Lanes{} + (s.prune ? threshold_f(best.penalised, s.fmin) : kInf);
+      tl = Lanes{} + (s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf);
     }
     if (s.prune) {
       const Lanes md = load(&mu_dist_[lb0]);
@@ -843,17 +844,18 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   std::sort(s.order.begin(), s.order.end());
   int visits = 0;
   for (const auto& [b, c] : s.order) {
-    if (s.prune && static_cast<double>(b) > threshold(best.penalised, s.fmin)) break;
+    if (s.prune && static_cast<double>(b) > threshold(s.slack * best.penalised, s.fmin)) break;
     if (max_leaves > 0 && visits >= max_leaves) return true;
     ++visits;  // counted even when ruled out below: the visited set depends on the query alone
     // The leaf's smallest factor can rule it out without measuring its members.
-    if (s.prune && p.counts && static_cast<double>(b) > threshold(best.penalised, min_factor(c, p, s.fmin))) continue;
+    if (s.prune && p.counts && static_cast<double>(b) > threshold(s.slack * best.penalised, min_factor(c, p, s.fmin))) continue;
     scan_cluster_masked(c, q, p, s, best);
   }
   return false;
 }
 
-Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves) const {
+Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, double slack) const {
+  if (!(slack > 0 && slack <= 1)) throw InvalidArgument("search: slack must be in (0, 1]");
   if (q.dim != dim_ || q.rotated.size() != 3 * static_cast<std::size_t>(dim_) ||
       (q.has_wildcards && q.weight.size() != 3 * static_cast<std::size_t>(dim_)))
     throw InvalidArgument("search: the query has " + std::to_string(q.dim) + " values, the candidates " +
@@ -861,6 +863,7 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves) cons
   thread_local Scratch s;
   const int D = dim_;
   s.exact = s.visits = s.lanes = 0;
+  s.slack = slack;
   s.thr_best = std::numeric_limits<double>::quiet_NaN();  // never equal: refresh on first use
   // Smallest factor a candidate can have: the table's minimum (1 for penalty_table).
   s.fmin = 1.0;

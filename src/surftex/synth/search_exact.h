@@ -67,9 +67,12 @@ class ExactSearch : public NeighbourSearch {
   /// The reference's choice (BruteForceSearch::find), found by pruning. Thread-safe.
   Match find(const Query& q, const Penalty& p) const override { return search(q, p, 0); }
 
-  /// The same search visiting at most `max_leaves` leaves (0: no limit). Exact whenever it
-  /// stops before the limit; with a limit it is the approximate search of search_approx.h.
-  Match search(const Query& q, const Penalty& p, int max_leaves) const;
+  /// Approximate variants. `max_leaves` > 0: at most that many leaves, those of smallest
+  /// bound (a set that depends on the query alone; exact when the search ends before).
+  /// `slack` < 1: a candidate is ruled out when its bound exceeds slack times what it needs
+  /// to win, so the result's penalised distance is at most best / slack (the (1 + e)
+  /// approximate nearest neighbour, 1 / slack = 1 + e). Defaults: the exact search.
+  Match search(const Query& q, const Penalty& p, int max_leaves, double slack = 1.0) const;
 
   /// Lets the exact search bound whole subtrees by the smallest count below them. `counts`
   /// (the UsageCounter's array) must only rise, and no search may run concurrently with this
