@@ -1,6 +1,7 @@
 // `make bench`: the paper's synthesis with the reference search (brute), the exact
-// accelerated one (exact) and the approximate one (approx), on planar targets of about 50k,
-// 200k and 1M finest faces from samples of 64, 128 and 256 px, fixed seed. One benchmark per
+// accelerated one (exact) and the approximate one (approx), fixed seed, on planar targets:
+// about 50k finest faces from samples of 64, 128 and 256 px (cost against candidates), and
+// 50k, 200k and 1M faces from the 128 px sample (cost against faces). One benchmark per
 // (sample, target, search); scripts/bench.sh runs each in its own process (so that the peak
 // resident memory is that run's), gathers the summaries into one JSON file and compares it
 // with bench/baseline.json.
@@ -205,9 +206,8 @@ void register_all() {
   const T targets[] = {{"50k", 165}, {"200k", 333}, {"1M", 753}};
   for (const S& s : samples)
     for (const T& t : targets) {
-      // 64 px: 50k only; 256 px: 50k and 200k; 128 px: all three (the linearity curve).
-      if (s.px == 64 && std::string(t.label) != "50k") continue;
-      if (s.px == 256 && std::string(t.label) == "1M") continue;
+      // 64 and 256 px: 50k only (the curve in candidates); 128 px: all three (in faces).
+      if (s.px != 128 && std::string(t.label) != "50k") continue;
       for (SearchKind kind : {SearchKind::kBrute, SearchKind::kExact, SearchKind::kApprox}) {
         std::string tex = s.texture;
         tex = tex.substr(0, tex.find('.'));

@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # make bench: synthesis with the brute, exact and approximate searches (bench/bench_synthesis.cpp)
-# on planar targets of about 50k, 200k and 1M finest faces from 64, 128 and 256 px samples,
-# seed 1. Each benchmark runs in its own process (its peak memory is its own); the summaries
+# on planar targets, seed 1: about 50k finest faces from 64, 128 and 256 px samples, and 50k,
+# 200k and 1M faces from the 128 px one. Each benchmark runs in its own process (its peak memory is its own); the summaries
 # go to $OUT (default BUILD/bench_results.json), which is compared with bench/baseline.json.
 #
 # The brute force runs only where it ends within a few minutes on 2 cores: targets up to
-# BRUTE_MAX faces (default 200k) from samples up to BRUTE_MAX_PX px (default 128). The whole
+# BRUTE_MAX faces (default 50k) from samples up to BRUTE_MAX_PX px (default 128). The whole
 # run takes about 15 minutes on a quiet 2-core machine. Environment overrides:
 #   FILTER=regex      only the benchmarks whose name matches (e.g. FILTER=128/200k)
-#   BRUTE_MAX=50k     skip the 200k brute run (the longest, about 6 minutes)
+#   BRUTE_MAX=200k    also the 200k brute run of the 40x target (about 6 more minutes)
 #   OUT=file          where the results go; UPDATE_BASELINE=1 also copies them to the baseline
 set -euo pipefail
 BUILD=${1:-build}
@@ -17,7 +17,7 @@ BIN="$BUILD/bench/bench_synthesis"
 [ -x "$BIN" ] || { echo "bench: $BIN is missing; run 'make build' first" >&2; exit 1; }
 OUT=${OUT:-$BUILD/bench_results.json}
 FILTER=${FILTER:-.}
-BRUTE_MAX=${BRUTE_MAX:-200k}
+BRUTE_MAX=${BRUTE_MAX:-50k}
 BRUTE_MAX_PX=${BRUTE_MAX_PX:-128}
 
 size_of() { case "$1" in 50k) echo 50000 ;; 200k) echo 200000 ;; 1M) echo 1000000 ;; *) echo 0 ;; esac; }

@@ -84,8 +84,11 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   // j is still the strict minimum of (penalised, index): the sequential pass chooses it too,
   // at the same rotation (the rotation depends on the query alone). Faces that fail a check
   // are searched again at commit time against the current state, which is then exactly the
-  // sequential one. The output therefore does not depend on the batch size or on the number
-  // of threads.
+  // sequential one. With an exact search (brute, exact) the output therefore depends neither
+  // on the batch size nor on the number of threads. The approximate search's answer is not a
+  // minimum over all candidates, so the proof does not hold for it; the output is then defined
+  // by these batches, whose size depends on n alone and whose checks do not depend on the
+  // threads: it still does not depend on their number.
   const std::int64_t B = speculative_batch_size(n);
   const Index nf = pass.reads->num_faces();
   std::vector<std::int64_t> face_batch(static_cast<std::size_t>(nf), -1);  // batch that committed the face
