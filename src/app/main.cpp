@@ -132,6 +132,10 @@ int main(int argc, char** argv) {
   synth->add_option("--seed", job.synthesis.seed, "random seed (same seed, same output)")->capture_default_str();
   synth->add_option("--method", method, "paper")->capture_default_str();
   synth->add_option("--search", search, "nearest-neighbour search: exact, brute (reference) or approx")->capture_default_str();
+  synth->add_option("--approx-from", job.synthesis.coherent_from_level,
+                    "--search approx: levels from this one on choose among coherent candidates only")
+      ->check(CLI::Range(1, 8))
+      ->capture_default_str();
   synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->check(CLI::Range(1, 16))->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->check(CLI::Range(1.0, 1e6))->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");

@@ -183,6 +183,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   j["seed"] = job.synthesis.seed;
   j["method"] = to_string(job.synthesis.method);
   j["search"] = to_string(job.synthesis.search);
+  if (job.synthesis.search == SearchKind::kApprox) j["approx_from_level"] = job.synthesis.coherent_from_level;
   j["penalty_base"] = job.synthesis.penalty_base;
   j["passes"] = job.synthesis.passes;
   j["sample"] = {{"path", job.sample}, {"width", raw.width}, {"height", raw.height}, {"used_px", sample.width}};

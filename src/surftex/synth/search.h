@@ -29,6 +29,9 @@ struct Query {
   /// weight[r * dim + t]: 1 where the value exists, 0 for a wild card.
   std::vector<float> weight;
   bool has_wildcards = false;
+  /// Approximate search only: when not empty, the candidates (sorted, no repeats) the answer
+  /// is chosen from, with the reference's penalised distance and tie-break (coherence.h).
+  std::vector<std::int64_t> candidates;
 };
 
 /// How the count of past choices scales distances: factor_sq[delta] multiplies the raw

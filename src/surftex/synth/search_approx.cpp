@@ -1,5 +1,7 @@
 #include "surftex/synth/search_approx.h"
 
+#include <string>
+
 #include "surftex/core/error.h"
 
 namespace surftex {
@@ -10,6 +12,27 @@ ApproxSearch::ApproxSearch(const CandidateSet& candidates, const ApproxSearchOpt
   if (o_.max_leaves < 0) throw InvalidArgument("approximate search: max_leaves must not be negative");
 }
 
-Match ApproxSearch::find(const Query& q, const Penalty& p) const { return index_.search(q, p, o_.max_leaves, o_.slack); }
+Match ApproxSearch::find(const Query& q, const Penalty& p) const {
+  if (q.candidates.empty()) return index_.search(q, p, o_.max_leaves, o_.slack);
+  // The best of the named candidates, as BruteForceSearch measures and orders them (the list
+  // is sorted: a strict comparison keeps the lowest index on ties).
+  const CandidateSet& C = index_.candidates();
+  Match best;
+  for (const std::int64_t c : q.candidates) {
+    if (c < 0 || static_cast<std::size_t>(c) >= C.size())
+      throw InvalidArgument("approximate search: candidate " + std::to_string(c) + " is not in the set");
+    float d;
+    int r;
+    best_rotation(q, C.feature(static_cast<std::size_t>(c)), d, r);
+    const double pd = p.apply(d, static_cast<std::size_t>(c));
+    if (pd < best.penalised) {
+      best.candidate = c;
+      best.rotation = r;
+      best.penalised = pd;
+      best.raw = d;
+    }
+  }
+  return best.candidate >= 0 ? best : index_.search(q, p, o_.max_leaves, o_.slack);
+}
 
 }  // namespace surftex

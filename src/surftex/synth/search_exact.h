@@ -81,6 +81,7 @@ class ExactSearch : public NeighbourSearch {
   void track_counts(const std::uint32_t* counts) const;
 
   std::size_t num_candidates() const { return n_; }
+  const CandidateSet& candidates() const { return *c_; }
   int num_leaves() const { return static_cast<int>(clusters_.size()); }
   /// Share of the candidates' variance (about their mean) in the first `dims` directions.
   double explained_variance() const { return explained_; }

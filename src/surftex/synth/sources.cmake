@@ -5,4 +5,5 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/matching_pass.cpp
   src/surftex/synth/search_exact.cpp
   src/surftex/synth/search_approx.cpp
+  src/surftex/synth/coherence.cpp
 )

@@ -6,6 +6,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/core/rng.h"
+#include "surftex/synth/coherence.h"
 #include "surftex/synth/matching_pass.h"
 
 namespace surftex {
@@ -69,6 +70,7 @@ void put_neighbourhood(const Neighbourhoods& N, const FaceSignal& G, Index f, bo
 }
 
 void start_query(Query& q, int dim) {
+  q.candidates.clear();
   q.dim = dim;
   q.rotated.resize(3 * dim);
   q.weight.resize(3 * dim);
@@ -122,11 +124,23 @@ CandidateSet two_level_candidates(const Exemplar& ex, int k, const Neighbourhood
   return T;
 }
 
+// The child correspondence of a match: analysis face `a` matched to synthesis face `s` at
+// rotation r gives each child of s the child of a it takes after: synthesis corner (i + r) % 3
+// takes analysis corner i, the centre the centre. f(analysis child, synthesis child).
+template <class F>
+void for_child_pairs(Index a, Index s, int r, F&& f) {
+  f(child_centre(a), child_centre(s));
+  for (int i = 0; i < 3; ++i) f(child_corner(a, i), child_corner(s, (i + r) % 3));
+}
+
 // Copies the four Laplacian children of analysis face `a` to those of synthesis face `s`,
-// turned by the matched rotation: synthesis corner (i + r) % 3 takes analysis corner i.
-void copy_children(const FaceSignal& from, Index a, FaceSignal& to, Index s, int r) {
-  to[child_centre(s)] = from[child_centre(a)];
-  for (int i = 0; i < 3; ++i) to[child_corner(s, (i + r) % 3)] = from[child_corner(a, i)];
+// turned by the matched rotation, and records the analysis children as their sources.
+void copy_children(const FaceSignal& from, std::int32_t grid, Index a, FaceSignal& to, std::vector<Source>& src,
+                   Index s, int r) {
+  for_child_pairs(a, s, r, [&](Index ac, Index sc) {
+    to[sc] = from[ac];
+    src[sc] = {grid, ac};
+  });
 }
 
 std::vector<double> method_penalty(const SynthesisOptions& opt) {
@@ -140,13 +154,16 @@ std::vector<double> method_penalty(const SynthesisOptions& opt) {
 
 bool uses_laplacian(Method m) { return m == Method::kPaper || m == Method::kGreedy || m == Method::kNoReplacement; }
 
-// Random analysis values of level k: any face of either grid.
-void random_init(const Exemplar& ex, int k, Rng& rng, FaceSignal& G, Index nf) {
+// Random analysis values of level k: any face of either grid (recorded as the faces' sources).
+void random_init(const Exemplar& ex, int k, Rng& rng, FaceSignal& G, std::vector<Source>& src, Index nf) {
   const Index na = ex.grid().level(k).num_faces();
   G.resize(nf);
+  src.resize(nf);
   for (Index f = 0; f < nf; ++f) {
     const auto g = static_cast<std::int32_t>(rng.below(ex.num_grids()));
-    G[f] = ex.pyramid(g).G[k][static_cast<Index>(rng.below(na))];
+    const auto a = static_cast<Index>(rng.below(na));
+    G[f] = ex.pyramid(g).G[k][a];
+    src[f] = {g, a};
   }
 }
 
@@ -212,6 +229,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     throw InvalidArgument("the sample has " + std::to_string(ex.num_levels()) + " levels and the surface " +
                           std::to_string(K) + ": they must agree");
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
+  if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
   if (opt.method == Method::kTriplanar) return triplanar(ex, target, ops, opt);
@@ -221,6 +239,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   R.G.resize(K);
   R.levels.resize(K);
   std::vector<FaceSignal> L(K);  // L_S[k], filled by the copies made at level k-1
+  // Sources of the faces' values at the current and the next level (coherence.h).
+  std::vector<Source> src, next_src;
   const std::vector<double> table = method_penalty(opt);
   const bool laplacian = uses_laplacian(opt.method);
 
@@ -235,14 +255,16 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       for (Index f = 0; f < nf; ++f)
         for (int c = 0; c < 3; ++c) G[f][c] += L[k][f][c];
       FaceSignal().swap(L[k]);
+      src.swap(next_src);
     } else {
       // Level 0 of every method, and every level of the random-initialised ones (section 5).
-      random_init(ex, k, rng, G, nf);
+      random_init(ex, k, rng, G, src, nf);
     }
     const bool copy_l = laplacian && k + 1 < K;
     const int passes_here = (opt.method == Method::kWeiLevoy && k > 0) ? 2 : opt.passes;
     if (opt.progress) opt.progress({k, K, 0, static_cast<std::int64_t>(nf) * passes_here, 0, passes_here});
     if (copy_l) L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
+    if (copy_l) next_src.assign(target.level(k + 1).num_faces(), Source{});
 
     const Neighbourhoods N = build_neighbourhoods(level.conn, nf, ex.neighbourhood_sizes()[k]);
     LevelRecord& rec = R.levels[k];
@@ -269,16 +291,26 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       const CandidateSet& C = *passes[pi].cands;
       const std::unique_ptr<NeighbourSearch> search = make_search(opt.search, C);
       UsageCounter usage(C.size(), table);
+      // The approximate search chooses among the coherent candidates (coherence.h) from level
+      // coherent_from_level on; below it (level 0 always: a few thousand faces, which set the
+      // large structure) it searches all candidates with its (1 + e) bound.
+      std::unique_ptr<CoherenceTable> coherence;
+      if (opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level)
+        coherence = std::make_unique<CoherenceTable>(ex, k);
       MatchingPass mp;
       mp.reads = &N;
       if (passes[pi].two_level)
         mp.build_query = [&](Index f, Query& q) { build_two_level_query(N, N12, G, R.G[k - 1], f, q); };
       else
-        mp.build_query = [&](Index f, Query& q) { build_query(N, G, f, q); };
+        mp.build_query = [&](Index f, Query& q) {
+          build_query(N, G, f, q);
+          if (coherence) coherence->candidates(N, src, f, q.candidates);
+        };
       mp.commit = [&](Index f, const Match& m) {
         const CandidateRef& a = C.refs[m.candidate];
         G[f] = ex.value(k, a);
-        if (copy_l) copy_children(ex.pyramid(a.grid).L[k + 1], a.face, L[k + 1], f, m.rotation);
+        if (!passes[pi].two_level) src[f] = {a.grid, a.face};
+        if (copy_l) copy_children(ex.pyramid(a.grid).L[k + 1], a.grid, a.face, L[k + 1], next_src, f, m.rotation);
         if (opt.keep_choices) rec.choice[f] = m.candidate;
       };
       mp.progress_every = opt.progress_every;

@@ -54,6 +54,12 @@ struct SynthesisOptions {
   double penalty_base = 2.0;
   std::uint64_t seed = 0;
   SearchKind search = SearchKind::kExact;
+  /// SearchKind::kApprox only: from this level on (never below 1) a face chooses among its
+  /// coherent candidates (coherence.h: what its neighbours' sources predict, ~100 faces)
+  /// instead of all; the levels below get the (1 + e)-approximate full search. Decision: 1,
+  /// all but the coarsest, the fastest (the 1M-face bunny in ~30 s); K - 1 keeps the coarse
+  /// levels' structure closer to the exact result at ~25% more time (docs/search.md).
+  int coherent_from_level = 1;
   /// Called every `progress_every` faces and at the end of each level (from the calling thread).
   ProgressCallback progress;
   std::int64_t progress_every = 2048;
