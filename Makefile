@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 
-.PHONY: deps configure build demo test bench report fuzz clean
+.PHONY: deps configure build demo test bench report approx-quality fuzz clean
 
 deps:
 	@bash scripts/install-deps.sh
@@ -25,6 +25,9 @@ bench: build
 
 report: build
 	@bash scripts/report.sh $(BUILD)
+
+approx-quality: build
+	@bash scripts/approx-quality.sh $(BUILD)
 
 fuzz: deps
 	@bash scripts/fuzz.sh

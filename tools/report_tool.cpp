@@ -3,6 +3,8 @@
 //                                         until it is at most MAX px wide; prints its size
 //   report_tool html MANIFEST REPORT_DIR  index.html, summary.md and metrics.tsv from the
 //                                         manifest the script wrote and the eval JSON files
+//   report_tool approx LIST OUT.md HEADER the table of scripts/approx-quality.sh: LIST lines
+//                                         CASE EXACT_STATS EXACT_EVAL APPROX_STATS APPROX_EVAL
 // Manifest lines (tab-separated, paths relative to REPORT_DIR):
 //   meta  KEY  VALUE
 //   group GROUP  TITLE  SAMPLE_PNG  NOTE
@@ -257,6 +259,58 @@ int html(const std::string& manifest, const std::string& dir) {
   return 0;
 }
 
+// One search's figures: synthesis seconds, W1, EMD, mean |log2 band energy ratio| over
+// levels 1..K-1, finest neighbourhood error.
+std::vector<double> approx_figures(const std::string& stats_path, const std::string& eval_path) {
+  auto read = [](const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw surftex::IoError("cannot read '" + path + "'");
+    return json::parse(in);
+  };
+  const json st = read(stats_path), ev = read(eval_path);
+  double dev = 0;
+  int n = 0;
+  for (const json& r : ev.at("band_energy_ratio"))
+    if (r.is_number() && r.get<double>() > 0) {
+      dev += std::abs(std::log2(r.get<double>()));
+      ++n;
+    }
+  return {st.at("seconds").at("synthesis").get<double>(), ev.at("histogram_w1").get<double>(),
+          ev.at("histogram_emd_rgb").get<double>(), n ? dev / n : 0.0, ev.at("neighbourhood_error").back().get<double>()};
+}
+
+int approx_table(const std::string& list, const std::string& out, const std::string& header) {
+  std::ifstream in(list);
+  if (!in) throw surftex::IoError("cannot read '" + list + "'");
+  std::ostringstream md;
+  md << "# --search approx against --search exact (make approx-quality)\n\n" << header << "\n\n"
+     << "| case | s exact | s approx | W1 exact | W1 approx | EMD exact | EMD approx | band exact | band approx | "
+        "nbhd exact | nbhd approx |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+  std::vector<double> logsum(10, 0.0);
+  int rows = 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    const std::vector<std::string> f = split_tabs(line);
+    if (f.size() != 5) continue;
+    const std::vector<double> e = approx_figures(f[1], f[2]), a = approx_figures(f[3], f[4]);
+    md << "| " << f[0];
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      md << " | " << fmt(e[i], i == 0 || i == 4 ? 2 : 3) << " | " << fmt(a[i], i == 0 || i == 4 ? 2 : 3);
+      logsum[2 * i] += std::log(std::max(e[i], 1e-9));
+      logsum[2 * i + 1] += std::log(std::max(a[i], 1e-9));
+    }
+    md << " |\n";
+    ++rows;
+  }
+  if (rows == 0) throw surftex::FormatError("'" + list + "' lists no case");
+  md << "| geometric mean";
+  for (double l : logsum) md << " | " << fmt(std::exp(l / rows), 3);
+  md << " |\n";
+  surftex::write_file_atomically(out, md.str());
+  std::fputs(md.str().c_str(), stdout);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -272,7 +326,10 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (cmd == "html" && argc == 4) return html(argv[2], argv[3]);
-    std::fprintf(stderr, "usage: report_tool fit IN.png OUT.png MAX | report_tool html MANIFEST REPORT_DIR\n");
+    if (cmd == "approx" && argc == 5) return approx_table(argv[2], argv[3], argv[4]);
+    std::fprintf(stderr,
+                 "usage: report_tool fit IN.png OUT.png MAX | report_tool html MANIFEST REPORT_DIR | "
+                 "report_tool approx LIST OUT.md HEADER\n");
     return 2;
   } catch (const surftex::Error& e) {
     std::fprintf(stderr, "report_tool: error: %s\n", e.what());
