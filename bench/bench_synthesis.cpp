@@ -6,6 +6,9 @@
 // resident memory is that run's), gathers the summaries into one JSON file and compares it
 // with bench/baseline.json.
 //
+// Plus end to end (e2e/...): `surftex synth` on the bunny at 1M finest faces from the 128 px
+// walnut sample, exact and approx (stage seconds, peak memory, hash of the PLY written).
+//
 // Counters: seconds per level (s_level0 ..), total synthesis seconds (s_total) and CPU
 // seconds of all threads (cpu_total: steadier than wall time on a shared machine), finest-level
 // queries per second (qps_finest = finest faces / finest-level seconds, the index build of
@@ -23,6 +26,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
+#include <iterator>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -38,6 +43,7 @@
 #include "surftex/synth/search_exact.h"
 #include "surftex/synth/synthesize.h"
 #include "surftex/synth/targets.h"
+#include "surftex/pipeline/job.h"
 
 using namespace surftex;
 using nlohmann::json;
@@ -191,6 +197,53 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
   }
 }
 
+// End to end, as `surftex synth` runs it: the bunny (repo data) at about 1M finest faces
+// from the 128 px walnut sample, written as PLY; seconds per stage, peak memory.
+void run_end_to_end(benchmark::State& state, SearchKind kind, const std::string& name) {
+  for (auto _ : state) {
+    SynthJob job;
+    job.sample = std::string(SURFTEX_REPO_DATA) + "/textures/walnut_burl.png";
+    job.mesh = std::string(SURFTEX_REPO_DATA) + "/meshes/bunny.obj";
+    job.faces = 1000000;
+    job.levels = kLevels;
+    job.synthesis.search = kind;
+    job.synthesis.seed = 1;
+    const std::string out = (std::filesystem::temp_directory_path() / ("surftex_bench_e2e_" + to_string(kind) + ".ply")).string();
+    job.outputs = {out};
+    const double c0 = cpu_seconds();
+    const SynthJobReport rep = run_synth_job(job);
+    const double cpu_total = cpu_seconds() - c0;
+    std::ifstream in(out, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::filesystem::remove(out);
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(bytes.data(), bytes.size())));
+    state.SetLabel(hex);
+    state.SetIterationTime(rep.seconds_total);
+    state.counters["s_total"] = rep.seconds_total;
+    state.counters["s_remesh"] = rep.seconds_remesh;
+    state.counters["s_synthesis"] = rep.seconds_synthesis;
+    state.counters["cpu_total"] = cpu_total;
+    state.counters["faces"] = static_cast<double>(rep.faces_per_level.back());
+    state.counters["candidates"] = static_cast<double>(rep.analysis_faces_per_level.back());
+    state.counters["peak_rss_mib"] = peak_rss_mib();
+    state.counters["threads"] = omp_get_max_threads();
+    state.counters["w1"] = rep.histogram_w1;
+    if (!g_summary.empty()) {
+      json j;
+      j["name"] = name;
+      j["texture"] = "walnut_burl.png";
+      j["sample_px"] = 128;
+      j["target"] = "bunny 1M";
+      j["search"] = to_string(kind);
+      j["output_hash"] = hex;
+      for (const char* c : {"s_total", "s_remesh", "s_synthesis", "cpu_total", "faces", "candidates", "peak_rss_mib", "threads", "w1"})
+        j[c] = static_cast<double>(state.counters[c]);
+      std::ofstream(g_summary, std::ios::app) << j.dump() << "\n";
+    }
+  }
+}
+
 void register_all() {
   struct S {
     const char* texture;
@@ -219,6 +272,13 @@ void register_all() {
             ->Unit(benchmark::kSecond);
       }
     }
+  for (SearchKind kind : {SearchKind::kExact, SearchKind::kApprox}) {
+    const std::string name = "e2e/bunny128/1M/" + to_string(kind);
+    benchmark::RegisterBenchmark(name.c_str(), [kind, name](benchmark::State& st) { run_end_to_end(st, kind, name); })
+        ->Iterations(1)
+        ->UseManualTime()
+        ->Unit(benchmark::kSecond);
+  }
 }
 
 // --compare: a table of NEW against BASE, matched by name.
