@@ -44,10 +44,11 @@ target_compile_definitions(surftex PUBLIC SURFTEX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(surftex
   PUBLIC OpenMP::OpenMP_CXX Threads::Threads
   PRIVATE assimp::assimp PkgConfig::STB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
-# CGAL (and its -frounding-math) only reaches the one translation unit that remeshes:
-# rooms list such files in SURFTEX_CGAL_SOURCES.
+# CGAL (and its -frounding-math) only reaches the files rooms list in SURFTEX_CGAL_SOURCES,
+# compiled as one unity translation unit (CGAL's headers are the slowest part of the build).
 if(SURFTEX_CGAL_SOURCES)
   add_library(surftex_cgal OBJECT ${SURFTEX_CGAL_SOURCES})
+  set_target_properties(surftex_cgal PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
   target_compile_features(surftex_cgal PRIVATE cxx_std_20)
   target_include_directories(surftex_cgal PRIVATE ${PROJECT_SOURCE_DIR}/src)
   target_link_libraries(surftex_cgal PRIVATE CGAL::CGAL)

@@ -8,10 +8,6 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
-#include <CGAL/IO/OFF.h>
-#include <CGAL/IO/PLY.h>
-#include <CGAL/Simple_cartesian.h>
-
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -27,6 +23,7 @@
 #include <utility>
 
 #include "surftex/core/error.h"
+#include "surftex/mesh/io_detail.h"
 #include "surftex/mesh/repair.h"
 
 namespace surftex {
@@ -34,230 +31,11 @@ namespace surftex {
 namespace {
 
 namespace fs = std::filesystem;
-using Colour = std::array<std::uint8_t, 3>;
-using CgalPoint = CGAL::Simple_cartesian<double>::Point_3;
-
-[[noreturn]] void fail(const std::string& path, const std::string& problem, const std::string& todo) {
-  throw FormatError("mesh file '" + path + "': " + problem + "; " + todo);
-}
-
-/// One line, bounded: library messages may hold newlines.
-std::string one_line(std::string s) {
-  for (char& c : s)
-    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
-  if (s.size() > 200) s = s.substr(0, 200) + "...";
-  return s;
-}
+using namespace io_detail;
 
 std::string lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   return s;
-}
-
-/// Bytes [offset, offset + n) of the file (fewer at its end).
-std::string read_bytes(const std::string& path, std::uintmax_t offset, std::size_t n) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
-  in.seekg(static_cast<std::streamoff>(offset));
-  std::string buf(n, '\0');
-  in.read(buf.data(), static_cast<std::streamsize>(n));
-  buf.resize(static_cast<std::size_t>(in.gcount()));
-  return buf;
-}
-
-/// Triangles from any reader, before welding.
-struct Soup {
-  std::vector<Vec3> positions;
-  std::vector<std::array<Index, 3>> triangles;
-  std::vector<Colour> colours;  // per triangle, or empty
-  std::size_t skipped = 0;      // points, lines, polygons with fewer than 3 vertices
-};
-
-Index checked_index(const std::string& path, std::size_t n, const char* what) {
-  if (n > static_cast<std::size_t>(std::numeric_limits<Index>::max() / 4))
-    fail(path, "too many " + std::string(what) + " (" + std::to_string(n) + ")",
-         "split the mesh; surftex indexes with 32-bit integers");
-  return static_cast<Index>(n);
-}
-
-/// Fan-triangulates polygon soups (PLY, OFF), checking indices and copying face colours.
-template <class Polygons>
-void add_polygons(const std::string& path, const Polygons& polygons, const std::vector<CGAL::IO::Color>& colours,
-                  Soup& soup) {
-  const std::size_t nv = soup.positions.size();
-  const bool coloured = !colours.empty() && colours.size() == polygons.size();
-  for (std::size_t f = 0; f < polygons.size(); ++f) {
-    const auto& poly = polygons[f];
-    for (std::size_t k = 0; k < poly.size(); ++k)
-      if (static_cast<std::size_t>(poly[k]) >= nv)
-        fail(path, "face " + std::to_string(f) + " refers to vertex " + std::to_string(poly[k]) + " but there are only " +
-                       std::to_string(nv) + " vertices (indices out of range)",
-             "the file is corrupt: re-export it");
-    if (poly.size() < 3) {
-      ++soup.skipped;
-      continue;
-    }
-    for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
-      soup.triangles.push_back({static_cast<Index>(poly[0]), static_cast<Index>(poly[k]), static_cast<Index>(poly[k + 1])});
-      if (coloured) soup.colours.push_back({colours[f].red(), colours[f].green(), colours[f].blue()});
-    }
-  }
-}
-
-void add_points(const std::string& path, const std::vector<CgalPoint>& points, Soup& soup) {
-  checked_index(path, points.size(), "vertices");
-  soup.positions.reserve(points.size());
-  for (const auto& p : points) soup.positions.emplace_back(p.x(), p.y(), p.z());
-}
-
-// ---- PLY (CGAL) ------------------------------------------------------------------------------
-
-/// Checks the header lines before CGAL parses them: CGAL's PLY_reader::init dereferences the
-/// last element for a "property" line that comes before any "element" (a SIGSEGV found by
-/// fuzzing), skips properties of unknown types (misreading all the data after them), and
-/// resizes each list to its count before reading its items (so a 32-bit count could allocate
-/// gigabytes).
-void check_ply_header(const std::string& path, const std::string& head) {
-  static const char* scalar_types[] = {"char",   "int8",  "uchar", "uint8",  "short",   "int16",  "ushort", "uint16",
-                                       "int",    "int32", "uint",  "uint32", "float",   "float32", "double", "float64"};
-  static const char* count_types[] = {"char", "int8", "uchar", "uint8", "short", "int16", "ushort", "uint16"};
-  auto is_one_of = [](const std::string& t, const auto& list) {
-    return std::any_of(std::begin(list), std::end(list), [&](const char* x) { return t == x; });
-  };
-  std::istringstream lines(head);
-  std::string line;
-  int number = 0;
-  bool in_element = false;
-  while (std::getline(lines, line) && !lines.eof()) {  // a last line without '\n' may be cut
-    ++number;
-    std::istringstream tok(line);
-    std::string keyword;
-    tok >> keyword;
-    const std::string where = "PLY header line " + std::to_string(number);
-    if (number == 1) continue;  // "ply", checked by the caller
-    if (number == 2) {
-      std::string format, version;
-      tok >> format >> version;
-      if (keyword != "format" || (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") ||
-          version.empty())
-        fail(path, where + " is not 'format ascii|binary_little_endian|binary_big_endian 1.0'", "check the file");
-      continue;
-    }
-    if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
-    if (keyword == "end_header") return;
-    if (keyword == "element") {
-      std::string name, count;
-      tok >> name >> count;
-      if (name.empty() || count.empty() || !std::all_of(count.begin(), count.end(), [](char c) { return c >= '0' && c <= '9'; }))
-        fail(path, where + ": 'element' needs a name and a non-negative count", "check the file");
-      in_element = true;
-    } else if (keyword == "property") {
-      if (!in_element) fail(path, where + ": 'property' before any 'element'", "check the file");
-      std::string type, a, b;
-      tok >> type >> a >> b;
-      if (type == "list") {
-        if (!is_one_of(a, count_types))
-          fail(path, where + ": list count type '" + a + "' (only 8- and 16-bit counts are read)",
-               "re-save the PLY with 'property list uchar int vertex_indices'");
-        if (!is_one_of(b, scalar_types)) fail(path, where + ": unknown list item type '" + b + "'", "check the file");
-      } else if (!is_one_of(type, scalar_types) || a.empty()) {
-        fail(path, where + ": unknown property type '" + type + "'", "check the file");
-      }
-    } else {
-      fail(path, where + ": unknown keyword '" + one_line(keyword.substr(0, 40)) + "'", "check the file");
-    }
-  }
-  fail(path, "no 'end_header' line in the first 64 KiB (header cut off, or not a PLY file)", "re-export the file");
-}
-
-void read_ply(const std::string& path, Soup& soup) {
-  const std::string head = read_bytes(path, 0, 1 << 16);
-  if (head.rfind("ply", 0) != 0)
-    fail(path, "does not start with 'ply' (not a PLY file, or garbage)", "check the file or its extension");
-  check_ply_header(path, head);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
-  CGAL::IO::set_mode(in, CGAL::IO::BINARY);
-  std::vector<CgalPoint> points;
-  std::vector<std::vector<std::size_t>> polygons;
-  std::vector<CGAL::IO::Color> face_colours, vertex_colours;
-  bool ok = false;
-  try {
-    ok = CGAL::IO::read_PLY(in, points, polygons, face_colours, vertex_colours, false);
-  } catch (const std::bad_alloc&) {
-    fail(path, "PLY data asks for more memory than available (corrupt counts)", "re-export the file");
-  } catch (const std::exception& e) {
-    fail(path, "PLY reader failed: " + one_line(e.what()), "re-export the file");
-  }
-  if (!ok)
-    fail(path,
-         "PLY data is truncated or malformed (stopped after " + std::to_string(points.size()) + " vertices and " +
-             std::to_string(polygons.size()) + " faces; needs 'vertex' x y z and a 'face' vertex_indices list of int/uint)",
-         "re-export the file");
-  add_points(path, points, soup);
-  add_polygons(path, polygons, face_colours, soup);
-}
-
-// ---- OFF (CGAL) ------------------------------------------------------------------------------
-
-// CGAL's OFF reader resizes each polygon to the count it reads from the file: this polygon type
-// refuses counts that the file cannot hold, instead of allocating them.
-thread_local std::size_t t_max_polygon = 0;
-struct PolygonTooLarge {
-  std::size_t n;
-};
-struct BoundedPolygon {
-  using value_type = std::size_t;
-  std::vector<std::size_t> v;
-  void resize(std::size_t n) {
-    if (n > t_max_polygon) throw PolygonTooLarge{n};
-    v.resize(n);
-  }
-  std::size_t size() const { return v.size(); }
-  std::size_t& operator[](std::size_t i) { return v[i]; }
-  const std::size_t& operator[](std::size_t i) const { return v[i]; }
-  auto begin() const { return v.begin(); }
-  auto end() const { return v.end(); }
-};
-
-void read_off(const std::string& path, std::uintmax_t file_size, Soup& soup) {
-  {
-    std::ifstream hin(path, std::ios::binary);
-    if (!hin) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
-    CGAL::File_scanner_OFF scanner(hin, false);
-    if (hin.fail()) fail(path, "no valid OFF header (\"OFF\", then vertex, face and edge counts)", "check the file");
-    // Each vertex takes at least 6 bytes ("0 0 0\n"), each face at least 8 ("3 0 1 2\n").
-    const double need = 6.0 * static_cast<double>(scanner.size_of_vertices()) +
-                        8.0 * static_cast<double>(scanner.size_of_facets());
-    if (need > static_cast<double>(file_size))
-      fail(path,
-           "header announces " + std::to_string(scanner.size_of_vertices()) + " vertices and " +
-               std::to_string(scanner.size_of_facets()) + " faces, more than its " + std::to_string(file_size) +
-               " bytes can hold (truncated, or a wrong header)",
-           "re-export the file");
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
-  std::vector<CgalPoint> points;
-  std::vector<BoundedPolygon> polygons;
-  t_max_polygon = static_cast<std::size_t>(file_size / 2);
-  bool ok = false;
-  try {
-    ok = CGAL::IO::read_OFF(in, points, polygons, CGAL::parameters::verbose(false));
-  } catch (const PolygonTooLarge& e) {
-    fail(path, "a face claims " + std::to_string(e.n) + " vertices, more than the file can hold", "the file is corrupt");
-  } catch (const std::bad_alloc&) {
-    fail(path, "OFF data asks for more memory than available (corrupt counts)", "re-export the file");
-  } catch (const std::exception& e) {
-    fail(path, "OFF reader failed: " + one_line(e.what()), "re-export the file");
-  }
-  if (!ok)
-    fail(path,
-         "OFF data is truncated or malformed (fewer vertices or faces than the header says, a bad number, "
-         "or an index out of range)",
-         "re-export the file");
-  add_points(path, points, soup);
-  add_polygons(path, polygons, {}, soup);
 }
 
 // ---- assimp (OBJ, STL, glTF, GLB) ----------------------------------------------------------
