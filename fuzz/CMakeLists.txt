@@ -9,6 +9,7 @@ endif()
 add_executable(fuzz_mesh_reader
   fuzz_mesh_reader.cpp
   ${PROJECT_SOURCE_DIR}/src/surftex/mesh/io.cpp
+  ${PROJECT_SOURCE_DIR}/src/surftex/mesh/io_soup.cpp
   ${PROJECT_SOURCE_DIR}/src/surftex/mesh/repair.cpp
   ${PROJECT_SOURCE_DIR}/src/surftex/mesh/trimesh.cpp)
 target_compile_features(fuzz_mesh_reader PRIVATE cxx_std_20)

@@ -11,6 +11,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/core/types.h"
+#include "surftex/mesh/trimesh.h"
 
 namespace surftex::io_detail {
 
