@@ -162,11 +162,13 @@ struct ExactSearch::Scratch {
   std::vector<double> tmp;
   static constexpr std::size_t kThr = 8;
   float thr[kThr] = {};  // lane_thresholds' table, for best penalised distance thr_best
+  alignas(64) float thr16[16] = {};  // the same, padded to 16 with its last entry
   double thr_best = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double>* thr_table = nullptr;
   double slack = 1;   // bounds are compared with slack * best (1: exact)
   double fmin = 1;    // smallest factor any candidate can have
   bool prune = true;  // false when the penalty table or the weights do not allow pruning
+  bool lane_counts = false;  // lane_thresholds may read lane_count_ (a tracked descent)
   std::uint64_t exact = 0, visits = 0, lanes = 0;
 };
 
@@ -424,8 +426,10 @@ inline void accumulate(const float* block, int n, const float* y0, const float* 
   for (; j + 1 < n; j += 2) {
     const Lanes pj = load(block + static_cast<std::size_t>(j) * kLanes);
     const Lanes pk = load(block + static_cast<std::size_t>(j + 1) * kLanes);
-    const Lanes e0 = y0[j] - pj, e1 = y1[j] - pj, e2 = y2[j] - pj;
-    const Lanes f0 = y0[j + 1] - pk, f1 = y1[j + 1] - pk, f2 = y2[j + 1] - pk;
+    // p - y (not y - p): the scalar becomes an embedded broadcast operand of the subtraction
+    // (one instruction instead of a broadcast and a subtraction); the square is the same bits.
+    const Lanes e0 = pj - y0[j], e1 = pj - y1[j], e2 = pj - y2[j];
+    const Lanes f0 = pk - y0[j + 1], f1 = pk - y1[j + 1], f2 = pk - y2[j + 1];
     a0 += e0 * e0;
     a1 += e1 * e1;
     a2 += e2 * e2;
@@ -435,7 +439,7 @@ inline void accumulate(const float* block, int n, const float* y0, const float* 
   }
   if (j < n) {
     const Lanes pj = load(block + static_cast<std::size_t>(j) * kLanes);
-    const Lanes e0 = y0[j] - pj, e1 = y1[j] - pj, e2 = y2[j] - pj;
+    const Lanes e0 = pj - y0[j], e1 = pj - y1[j], e2 = pj - y2[j];
     a0 += e0 * e0;
     a1 += e1 * e1;
     a2 += e2 * e2;
@@ -552,6 +556,7 @@ int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch&
         for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
       s.thr[d] = threshold_f(s.slack * best.penalised, f);
     }
+    for (int d = 0; d < kLanes; ++d) s.thr16[d] = s.thr[d < K ? d : K - 1];
     s.thr_best = best.penalised;
     s.thr_table = &table;
   }
@@ -566,6 +571,7 @@ void ExactSearch::track_counts(const std::uint32_t* counts) const {
   // with the same m).
   const std::size_t nn = nodes_.size(), w = 2 * static_cast<std::size_t>(hs_);
   node_min_.resize(nn);
+  lane_count_.resize(id_.size(), 0);  // padding lanes keep 0
   low_box_.resize(nn * w);
   low_res_.resize(nn * 2);
   for (std::size_t i = nn; i-- > 0;) {
@@ -597,7 +603,7 @@ void ExactSearch::track_counts(const std::uint32_t* counts) const {
     const std::size_t l1 = l0 + static_cast<std::size_t>(cl.num_blocks) * kLanes;
     std::uint32_t m = std::numeric_limits<std::uint32_t>::max();
     for (std::size_t l = l0; l < l1; ++l)
-      if (id_[l] >= 0) m = std::min(m, counts[id_[l]]);
+      if (id_[l] >= 0) m = std::min(m, lane_count_[l] = counts[id_[l]]);
     node_min_[i] = m;
     for (std::size_t l = l0; l < l1; ++l) {
       if (id_[l] < 0 || counts[id_[l]] != m) continue;
@@ -632,6 +638,27 @@ void ExactSearch::lane_thresholds(std::size_t lane0, const Penalty& p, const Mat
                                   float* out) const {
   const int K = ensure_thresholds(p, best, s);
   const std::int32_t* ids = &id_[lane0];
+#if defined(__AVX512F__)
+  // The same, 16 lanes at once: gather the counts, clamp count - c_min to K - 1, permute the
+  // table (padding lanes: -inf).
+  static_assert(Scratch::kThr <= kLanes);
+  const __m512i id = _mm512_loadu_si512(ids);
+  const __mmask16 valid = _mm512_cmpge_epi32_mask(id, _mm512_setzero_si512());
+  // Tracked descents read the counts from their lane-ordered copy (one load instead of a
+  // gather); a copy older than the current counts holds lower ones, so count - c_min (at
+  // least 0) is no larger, the factor no larger (the table is sorted when tracked) and the
+  // threshold no smaller: conservative.
+  const __m512i cnt = s.lane_counts ? _mm512_loadu_si512(&lane_count_[lane0])
+                                    : _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid, id, p.counts, 4);
+  // (maskz forms: GCC 12 warns about the undefined source of the plain ones.)
+  const __mmask16 all = static_cast<__mmask16>(0xFFFF);
+  const __m512i diff = _mm512_maskz_max_epi32(all, _mm512_sub_epi32(cnt, _mm512_set1_epi32(static_cast<int>(p.c_min))),
+                                               _mm512_setzero_si512());
+  const __m512i d = _mm512_maskz_min_epu32(all, diff, _mm512_set1_epi32(K - 1));
+  const __m512 t = _mm512_maskz_permutexvar_ps(all, d, _mm512_load_ps(s.thr16));
+  _mm512_storeu_ps(out, _mm512_mask_blend_ps(valid, _mm512_set1_ps(-kInf), t));
+  return;
+#endif
   for (int l = 0; l < kLanes; ++l) {
     if (ids[l] < 0) {
       out[l] = -kInf;
@@ -670,6 +697,7 @@ inline void ExactSearch::prefetch_leaf(int c) const {
 void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   const bool tracked = s.prune && p.counts && p.counts == tracked_ &&
                        std::is_sorted(p.factor_sq->begin(), p.factor_sq->end());
+  s.lane_counts = tracked;
   auto& stack = s.dfs;
   stack.clear();
   stack.push_back({0.f, -kInf, 0, 0});
@@ -863,6 +891,7 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
   thread_local Scratch s;
   const int D = dim_;
   s.exact = s.visits = s.lanes = 0;
+  s.lane_counts = false;
   s.slack = slack;
   s.thr_best = std::numeric_limits<double>::quiet_NaN();  // never equal: refresh on first use
   // Smallest factor a candidate can have: the table's minimum (1 for penalty_table).

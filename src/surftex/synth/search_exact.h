@@ -138,6 +138,7 @@ class ExactSearch : public NeighbourSearch {
   // track_counts: per node, the smallest count m of its candidates when last tracked, and
   // the box (as box_) and trailing-norm range of those with count m.
   mutable std::vector<std::uint32_t> node_min_;
+  mutable std::vector<std::uint32_t> lane_count_;  // per lane: the count when last tracked
   mutable std::vector<float> low_box_, low_res_;
   mutable const std::uint32_t* tracked_ = nullptr;
 
