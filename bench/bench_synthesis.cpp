@@ -91,6 +91,28 @@ std::uint64_t fnv1a(const void* data, std::size_t n) {
   return h;
 }
 
+// The FNV-1a hash of n bytes as 16 hex digits (the benchmarks' label and output_hash).
+std::string hash_hex(const void* data, std::size_t n) {
+  char hex[17];
+  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(data, n)));
+  return hex;
+}
+
+// What names a run in the --summary file.
+json run_identity(const std::string& name, const std::string& texture, int px, const std::string& target, SearchKind kind,
+                  const std::string& hash) {
+  return {{"name", name}, {"texture", texture}, {"sample_px", px}, {"target", target}, {"search", to_string(kind)},
+          {"output_hash", hash}};
+}
+
+// Appends one run to the --summary file: its identity, the named counters and `extra`.
+void append_summary(benchmark::State& state, json j, std::initializer_list<const char*> counters, const json& extra) {
+  for (const char* c : counters) j[c] = static_cast<double>(state.counters[c]);
+  if (extra.is_object())
+    for (auto it = extra.begin(); it != extra.end(); ++it) j[it.key()] = it.value();
+  std::ofstream(g_summary, std::ios::app) << j.dump() << "\n";
+}
+
 // Query of face f from the final signal (as synthesize.cpp builds it); false if a position
 // is missing.
 bool complete_query(const Neighbourhoods& N, const FaceSignal& G, Index f, Query& q) {
@@ -173,26 +195,16 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
     const std::vector<RGB> vals = ex.face_values(K - 1);
     state.counters["w1"] = 255.0 * histogram_w1(R.G.back(), target.finest().area, vals, {});
     state.counters["nbhd_dist"] = neighbourhood_distance(ex, target, R.G.back(), index, 20000);
-    const std::uint64_t h = fnv1a(R.G.back().data(), R.G.back().size() * sizeof(RGB));
-    char hex[17];
-    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(h));
+    const std::string hex = hash_hex(R.G.back().data(), R.G.back().size() * sizeof(RGB));
     state.SetLabel(hex);
     state.SetIterationTime(s_total);
     if (!g_summary.empty()) {
-      json j;
-      j["name"] = cfg.name;
-      j["texture"] = cfg.texture;
-      j["sample_px"] = cfg.px;
-      j["target"] = cfg.label;
-      j["search"] = to_string(cfg.kind);
-      j["output_hash"] = hex;
       json levels = json::array();
       for (int k = 0; k < K; ++k) levels.push_back(R.levels[k].seconds);
-      j["seconds_per_level"] = levels;
-      for (const char* c : {"s_exemplar", "s_total", "cpu_total", "faces", "candidates", "qps_finest", "s_index", "peak_rss_mib",
-                            "threads", "w1", "nbhd_dist"})
-        j[c] = static_cast<double>(state.counters[c]);
-      std::ofstream(g_summary, std::ios::app) << j.dump() << "\n";
+      append_summary(state, run_identity(cfg.name, cfg.texture, cfg.px, cfg.label, cfg.kind, hex),
+                     {"s_exemplar", "s_total", "cpu_total", "faces", "candidates", "qps_finest", "s_index", "peak_rss_mib",
+                      "threads", "w1", "nbhd_dist"},
+                     {{"seconds_per_level", levels}});
     }
   }
 }
@@ -216,8 +228,7 @@ void run_end_to_end(benchmark::State& state, SearchKind kind, const std::string&
     std::ifstream in(out, std::ios::binary);
     const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     std::filesystem::remove(out);
-    char hex[17];
-    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(bytes.data(), bytes.size())));
+    const std::string hex = hash_hex(bytes.data(), bytes.size());
     state.SetLabel(hex);
     state.SetIterationTime(rep.seconds_total);
     state.counters["s_total"] = rep.seconds_total;
@@ -229,18 +240,9 @@ void run_end_to_end(benchmark::State& state, SearchKind kind, const std::string&
     state.counters["peak_rss_mib"] = peak_rss_mib();
     state.counters["threads"] = omp_get_max_threads();
     state.counters["w1"] = rep.histogram_w1;
-    if (!g_summary.empty()) {
-      json j;
-      j["name"] = name;
-      j["texture"] = "walnut_burl.png";
-      j["sample_px"] = 128;
-      j["target"] = "bunny 1M";
-      j["search"] = to_string(kind);
-      j["output_hash"] = hex;
-      for (const char* c : {"s_total", "s_remesh", "s_synthesis", "cpu_total", "faces", "candidates", "peak_rss_mib", "threads", "w1"})
-        j[c] = static_cast<double>(state.counters[c]);
-      std::ofstream(g_summary, std::ios::app) << j.dump() << "\n";
-    }
+    if (!g_summary.empty())
+      append_summary(state, run_identity(name, "walnut_burl.png", 128, "bunny 1M", kind, hex),
+                     {"s_total", "s_remesh", "s_synthesis", "cpu_total", "faces", "candidates", "peak_rss_mib", "threads", "w1"}, {});
   }
 }
 

@@ -268,15 +268,8 @@ std::vector<double> approx_figures(const std::string& stats_path, const std::str
     return json::parse(in);
   };
   const json st = read(stats_path), ev = read(eval_path);
-  double dev = 0;
-  int n = 0;
-  for (const json& r : ev.at("band_energy_ratio"))
-    if (r.is_number() && r.get<double>() > 0) {
-      dev += std::abs(std::log2(r.get<double>()));
-      ++n;
-    }
   return {st.at("seconds").at("synthesis").get<double>(), ev.at("histogram_w1").get<double>(),
-          ev.at("histogram_emd_rgb").get<double>(), n ? dev / n : 0.0, ev.at("neighbourhood_error").back().get<double>()};
+          ev.at("histogram_emd_rgb").get<double>(), band_deviation(ev), ev.at("neighbourhood_error").back().get<double>()};
 }
 
 int approx_table(const std::string& list, const std::string& out, const std::string& header) {

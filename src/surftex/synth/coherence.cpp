@@ -22,8 +22,9 @@ CoherenceTable::CoherenceTable(const Exemplar& ex, int k) {
   for (Index b = 0; b < na_; ++b) {
     const Index* nb = NA.of(b);
     for (int t = 0; t < n_; ++t) {
-      Index& slot = inv_[static_cast<std::size_t>(t) * na_ + (nb[t] == kNone ? 0 : nb[t])];
-      if (nb[t] != kNone && slot == kNone) slot = b;  // a regular grid has one; keep the first
+      if (nb[t] == kNone) continue;
+      Index& slot = inv_[static_cast<std::size_t>(t) * na_ + nb[t]];
+      if (slot == kNone) slot = b;  // a regular grid has one; keep the first
     }
   }
   cand_.assign(static_cast<std::size_t>(ex.num_grids()) * na_, -1);

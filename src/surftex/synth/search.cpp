@@ -65,16 +65,8 @@ Match BruteForceSearch::find(const Query& q, const Penalty& p) const {
     Match local;
     #pragma omp for schedule(static) nowait
     for (std::int64_t c = 0; c < n; ++c) {
-      float d;
-      int r;
-      best_rotation(q, C.feature(c), d, r);
-      const double pd = p.apply(d, c);
-      if (pd < local.penalised) {  // strict: the first (lowest) index wins ties within a block
-        local.candidate = c;
-        local.rotation = r;
-        local.penalised = pd;
-        local.raw = d;
-      }
+      const Match m = measure(q, C, p, c);
+      if (m.penalised < local.penalised) local = m;  // strict: the first (lowest) index wins ties within a block
     }
     #pragma omp critical(surftex_brute_reduce)
     if (local.candidate >= 0 && (best.candidate < 0 || better(local, best))) best = local;

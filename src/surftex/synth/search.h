@@ -80,6 +80,16 @@ inline void best_rotation(const Query& q, const float* candidate, float& d, int&
   }
 }
 
+/// Candidate c measured as the reference measures it: its best rotation, raw and penalised
+/// distance.
+inline Match measure(const Query& q, const CandidateSet& C, const Penalty& p, std::int64_t c) {
+  Match m;
+  m.candidate = c;
+  best_rotation(q, C.feature(static_cast<std::size_t>(c)), m.raw, m.rotation);
+  m.penalised = p.apply(m.raw, static_cast<std::size_t>(c));
+  return m;
+}
+
 enum class SearchKind { kBrute, kExact, kApprox };
 SearchKind parse_search_kind(const std::string& name);  ///< "brute", "exact", "approx"
 std::string to_string(SearchKind k);

@@ -21,16 +21,8 @@ Match ApproxSearch::find(const Query& q, const Penalty& p) const {
   for (const std::int64_t c : q.candidates) {
     if (c < 0 || static_cast<std::size_t>(c) >= C.size())
       throw InvalidArgument("approximate search: candidate " + std::to_string(c) + " is not in the set");
-    float d;
-    int r;
-    best_rotation(q, C.feature(static_cast<std::size_t>(c)), d, r);
-    const double pd = p.apply(d, static_cast<std::size_t>(c));
-    if (pd < best.penalised) {
-      best.candidate = c;
-      best.rotation = r;
-      best.penalised = pd;
-      best.raw = d;
-    }
+    const Match m = measure(q, C, p, c);
+    if (m.penalised < best.penalised) best = m;
   }
   return best.candidate >= 0 ? best : index_.search(q, p, o_.max_leaves, o_.slack);
 }

@@ -657,8 +657,7 @@ void ExactSearch::lane_thresholds(std::size_t lane0, const Penalty& p, const Mat
   const __m512i d = _mm512_maskz_min_epu32(all, diff, _mm512_set1_epi32(K - 1));
   const __m512 t = _mm512_maskz_permutexvar_ps(all, d, _mm512_load_ps(s.thr16));
   _mm512_storeu_ps(out, _mm512_mask_blend_ps(valid, _mm512_set1_ps(-kInf), t));
-  return;
-#endif
+#else
   for (int l = 0; l < kLanes; ++l) {
     if (ids[l] < 0) {
       out[l] = -kInf;
@@ -667,6 +666,7 @@ void ExactSearch::lane_thresholds(std::size_t lane0, const Penalty& p, const Mat
     const std::uint32_t d = p.counts[ids[l]] - p.c_min;
     out[l] = s.thr[d < static_cast<std::uint32_t>(K - 1) ? d : K - 1];
   }
+#endif
 }
 
 // The smallest penalty factor of the members of leaf c (stops early at `floor`).

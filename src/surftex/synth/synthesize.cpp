@@ -263,8 +263,10 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     const bool copy_l = laplacian && k + 1 < K;
     const int passes_here = (opt.method == Method::kWeiLevoy && k > 0) ? 2 : opt.passes;
     if (opt.progress) opt.progress({k, K, 0, static_cast<std::int64_t>(nf) * passes_here, 0, passes_here});
-    if (copy_l) L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
-    if (copy_l) next_src.assign(target.level(k + 1).num_faces(), Source{});
+    if (copy_l) {
+      L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
+      next_src.assign(target.level(k + 1).num_faces(), Source{});
+    }
 
     const Neighbourhoods N = build_neighbourhoods(level.conn, nf, ex.neighbourhood_sizes()[k]);
     LevelRecord& rec = R.levels[k];
