@@ -563,69 +563,97 @@ int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch&
   return K;
 }
 
+// Node i's smallest count m, and the box and trailing-norm range of its candidates whose count
+// is m: for a leaf from its members' counts (copied to lane_count_), for an inner node the union
+// of its children's with the same m.
+void ExactSearch::track_node(std::size_t i, const std::uint32_t* counts) const {
+  const std::size_t w = 2 * static_cast<std::size_t>(hs_);
+  const Node& nd = nodes_[i];
+  float* box = &low_box_[i * w];
+  float& rlo = low_res_[2 * i];
+  float& rhi = low_res_[2 * i + 1];
+  std::fill(box, box + hs_, kInf);
+  std::fill(box + hs_, box + w, -kInf);
+  rlo = kInf;
+  rhi = -kInf;
+  if (nd.leaf < 0) {
+    const std::uint32_t m = std::min(node_min_[i + 1], node_min_[nd.second]);
+    node_min_[i] = m;
+    for (const std::size_t c : {i + 1, static_cast<std::size_t>(nd.second)}) {
+      if (node_min_[c] != m) continue;
+      const float* cb = &low_box_[c * w];
+      for (std::size_t j = 0; j < static_cast<std::size_t>(hs_); ++j) {
+        box[j] = std::min(box[j], cb[j]);
+        box[hs_ + j] = std::max(box[hs_ + j], cb[hs_ + j]);
+      }
+      rlo = std::min(rlo, low_res_[2 * c]);
+      rhi = std::max(rhi, low_res_[2 * c + 1]);
+    }
+    return;
+  }
+  const Cluster& cl = clusters_[nd.leaf];
+  const std::size_t l0 = static_cast<std::size_t>(cl.first_block) * kLanes;
+  const std::size_t l1 = l0 + static_cast<std::size_t>(cl.num_blocks) * kLanes;
+  std::uint32_t m = std::numeric_limits<std::uint32_t>::max();
+  for (std::size_t l = l0; l < l1; ++l)
+    if (id_[l] >= 0) m = std::min(m, lane_count_[l] = counts[id_[l]]);
+  node_min_[i] = m;
+  for (std::size_t l = l0; l < l1; ++l) {
+    if (id_[l] < 0 || lane_count_[l] != m) continue;
+    const std::size_t b = l / kLanes, ln = l % kLanes;
+    for (int j = 0; j < d1_; ++j) {
+      const float x = head_[(b * d1_ + j) * kLanes + ln];
+      box[j] = std::min(box[j], x);
+      box[hs_ + j] = std::max(box[hs_ + j], x);
+    }
+    rlo = std::min(rlo, res1_[l]);
+    rhi = std::max(rhi, res1_[l]);
+  }
+  for (int j = 0; j < d1_; ++j) {  // rounded outwards like the node boxes
+    box[j] -= 1e-6f * std::abs(box[j]) + 1e-7f;
+    box[hs_ + j] += 1e-6f * std::abs(box[hs_ + j]) + 1e-7f;
+  }
+  for (int j = d1_; j < hs_; ++j) {  // padding bounds nothing
+    box[j] = -kInf;
+    box[hs_ + j] = kInf;
+  }
+  rlo *= 1.f - 1e-6f;
+  rhi *= 1.f + 1e-6f;
+}
+
 void ExactSearch::track_counts(const std::uint32_t* counts) const {
+  // Incremental when tracking the same array again (its counts only rose since): only the
+  // leaves with a changed count and the nodes above them are recomputed, which gives the same
+  // state as the full pass below (each node's state is a function of its candidates' counts).
+  const bool again = counts && counts == tracked_;
   tracked_ = nullptr;
   if (!counts) return;
-  // Bottom-up (children follow their parent): each node's smallest count m, and the box and
-  // trailing-norm range of its candidates whose count is m (the union of its children's
-  // with the same m).
   const std::size_t nn = nodes_.size(), w = 2 * static_cast<std::size_t>(hs_);
-  node_min_.resize(nn);
-  lane_count_.resize(id_.size(), 0);  // padding lanes keep 0
-  low_box_.resize(nn * w);
-  low_res_.resize(nn * 2);
+  if (!again) {
+    node_min_.resize(nn);
+    lane_count_.assign(id_.size(), 0);  // padding lanes keep 0
+    low_box_.resize(nn * w);
+    low_res_.resize(nn * 2);
+    for (std::size_t i = nn; i-- > 0;) track_node(i, counts);  // children follow their parent
+    tracked_ = counts;
+    return;
+  }
+  node_dirty_.assign(nn, 0);
   for (std::size_t i = nn; i-- > 0;) {
     const Node& nd = nodes_[i];
-    float* box = &low_box_[i * w];
-    float& rlo = low_res_[2 * i];
-    float& rhi = low_res_[2 * i + 1];
-    std::fill(box, box + hs_, kInf);
-    std::fill(box + hs_, box + w, -kInf);
-    rlo = kInf;
-    rhi = -kInf;
-    if (nd.leaf < 0) {
-      const std::uint32_t m = std::min(node_min_[i + 1], node_min_[nd.second]);
-      node_min_[i] = m;
-      for (const std::size_t c : {i + 1, static_cast<std::size_t>(nd.second)}) {
-        if (node_min_[c] != m) continue;
-        const float* cb = &low_box_[c * w];
-        for (std::size_t j = 0; j < static_cast<std::size_t>(hs_); ++j) {
-          box[j] = std::min(box[j], cb[j]);
-          box[hs_ + j] = std::max(box[hs_ + j], cb[hs_ + j]);
-        }
-        rlo = std::min(rlo, low_res_[2 * c]);
-        rhi = std::max(rhi, low_res_[2 * c + 1]);
-      }
-      continue;
+    bool changed;
+    if (nd.leaf >= 0) {
+      const Cluster& cl = clusters_[nd.leaf];
+      const std::size_t l0 = static_cast<std::size_t>(cl.first_block) * kLanes;
+      const std::size_t l1 = l0 + static_cast<std::size_t>(cl.num_blocks) * kLanes;
+      changed = false;
+      for (std::size_t l = l0; l < l1 && !changed; ++l) changed = id_[l] >= 0 && counts[id_[l]] != lane_count_[l];
+    } else {
+      changed = node_dirty_[i + 1] || node_dirty_[nd.second];
     }
-    const Cluster& cl = clusters_[nd.leaf];
-    const std::size_t l0 = static_cast<std::size_t>(cl.first_block) * kLanes;
-    const std::size_t l1 = l0 + static_cast<std::size_t>(cl.num_blocks) * kLanes;
-    std::uint32_t m = std::numeric_limits<std::uint32_t>::max();
-    for (std::size_t l = l0; l < l1; ++l)
-      if (id_[l] >= 0) m = std::min(m, lane_count_[l] = counts[id_[l]]);
-    node_min_[i] = m;
-    for (std::size_t l = l0; l < l1; ++l) {
-      if (id_[l] < 0 || counts[id_[l]] != m) continue;
-      const std::size_t b = l / kLanes, ln = l % kLanes;
-      for (int j = 0; j < d1_; ++j) {
-        const float x = head_[(b * d1_ + j) * kLanes + ln];
-        box[j] = std::min(box[j], x);
-        box[hs_ + j] = std::max(box[hs_ + j], x);
-      }
-      rlo = std::min(rlo, res1_[l]);
-      rhi = std::max(rhi, res1_[l]);
-    }
-    for (int j = 0; j < d1_; ++j) {  // rounded outwards like the node boxes
-      box[j] -= 1e-6f * std::abs(box[j]) + 1e-7f;
-      box[hs_ + j] += 1e-6f * std::abs(box[hs_ + j]) + 1e-7f;
-    }
-    for (int j = d1_; j < hs_; ++j) {  // padding bounds nothing
-      box[j] = -kInf;
-      box[hs_ + j] = kInf;
-    }
-    rlo *= 1.f - 1e-6f;
-    rhi *= 1.f + 1e-6f;
+    if (!changed) continue;
+    track_node(i, counts);
+    node_dirty_[i] = 1;
   }
   tracked_ = counts;
 }

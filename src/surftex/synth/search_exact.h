@@ -78,6 +78,7 @@ class ExactSearch : public NeighbourSearch {
   /// (the UsageCounter's array) must only rise, and no search may run concurrently with this
   /// call, until the next call; nullptr ends it (run_matching_pass calls it between batches
   /// and at its end). Searches with another counts array ignore it. Results do not change.
+  /// A call with the array of the previous call updates only what the changed counts touch.
   void track_counts(const std::uint32_t* counts) const;
 
   std::size_t num_candidates() const { return n_; }
@@ -102,6 +103,7 @@ class ExactSearch : public NeighbourSearch {
   float node_bound(std::int32_t n, const Scratch& s) const;
   float box_bound(const float* box, float res_lo, float res_hi, const Scratch& s) const;
   void prefetch_leaf(int c) const;
+  void track_node(std::size_t i, const std::uint32_t* counts) const;
   double min_factor(int c, const Penalty& p, double floor) const;
   int ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const;
   void lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s, float* out) const;
@@ -140,6 +142,7 @@ class ExactSearch : public NeighbourSearch {
   mutable std::vector<std::uint32_t> node_min_;
   mutable std::vector<std::uint32_t> lane_count_;  // per lane: the count when last tracked
   mutable std::vector<float> low_box_, low_res_;
+  mutable std::vector<char> node_dirty_;
   mutable const std::uint32_t* tracked_ = nullptr;
 
   mutable std::atomic<std::uint64_t> n_queries_{0}, n_masked_{0}, n_clusters_{0}, n_lanes_{0}, n_exact_{0},
