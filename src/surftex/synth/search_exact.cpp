@@ -17,6 +17,18 @@ namespace surftex {
 namespace {
 
 constexpr int kLanes = 16;
+// The integer stages' coordinates lie in [-kQuant, kQuant] (see scan_cluster).
+constexpr int kQuant = 4095;
+
+// Sets the low (i = 0) or high (i = 1) 16 bits of a pair to x (|x| <= 2^15).
+inline void put_half(std::int32_t& pair, int i, std::int32_t x) {
+  const std::uint32_t h = static_cast<std::uint16_t>(static_cast<std::int16_t>(x));
+  const std::uint32_t keep = i ? 0x0000FFFFu : 0xFFFF0000u;
+  pair = static_cast<std::int32_t>((static_cast<std::uint32_t>(pair) & keep) | (i ? h << 16 : h));
+}
+inline std::int32_t half(std::int32_t pair, int i) {
+  return static_cast<std::int16_t>(static_cast<std::uint32_t>(pair) >> (16 * i));
+}
 // Safety margins of every pruning test (see the header): a bound b prunes a candidate of
 // factor f only if sqrt(b) > sqrt(best / (f (1 - kRel))) + kAbs.
 constexpr double kRel = 1e-4;
@@ -141,15 +153,16 @@ void symmetric_eigen(std::vector<double>& a, int n, std::vector<double>& w, std:
 
 // Per-thread working memory of one query.
 struct ExactSearch::Scratch {
-  std::vector<float> y;   // 3 x dim: the rotations in the principal basis
+  std::vector<float> y;   // 3 x row stride: the rotations in the principal basis (zero padded)
   std::vector<float> yh;  // 3 x head stride: their first `dims` coordinates (zero padded)
-  std::vector<float> yt;  // 3 x tail stride: their coordinates from dims2 on (zero padded)
-  float res1[3] = {0, 0, 0}, res2[3] = {0, 0, 0};  // their norms beyond dims / dims2
-  struct Survivor {
-    std::size_t lane;
-    float a[3];  // squared distance over coordinates [0, dims2) per rotation
-  };
-  std::vector<Survivor> survivors;
+  float res1[3] = {0, 0, 0};  // their norms beyond dims
+  // The rotations' integer coordinates (scan_cluster): qa/qb[r * pairs + k] coordinates 2 k and
+  // 2 k + 1 of stage 1 / the rest of stage 2 times -2 as two 16-bit halves; their sums of
+  // squares qh/qm, their norms beyond dims / dims2 q1/q2.
+  std::vector<std::int32_t> qa, qb;
+  std::uint32_t qh[3] = {0, 0, 0}, qm[3] = {0, 0, 0};
+  std::int32_t q1[3] = {0, 0, 0}, q2[3] = {0, 0, 0};
+  std::vector<std::size_t> survivors;  // lanes left after stage 2
   struct Entry {
     float all;    // bound of every candidate below the node
     float low;    // bound of those with the tracked minimum count (tracked descents only)
@@ -163,6 +176,7 @@ struct ExactSearch::Scratch {
   static constexpr std::size_t kThr = 8;
   float thr[kThr] = {};  // lane_thresholds' table, for best penalised distance thr_best
   alignas(64) float thr16[16] = {};  // the same, padded to 16 with its last entry
+  alignas(64) std::uint32_t e1thr16[16] = {}, e2thr16[16] = {};  // the same for the integer stages
   double thr_best = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double>* thr_table = nullptr;
   double slack = 1;   // bounds are compared with slack * best (1: exact)
@@ -183,10 +197,13 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   if (C.features.size() != n_ * static_cast<std::size_t>(dim_))
     throw InvalidArgument("exact search: the candidate features are not candidates x dim floats");
   const int D = dim_;
-  d1_ = std::min(o.dims, D);
-  d2_ = std::clamp(o.dims2, d1_, D);
+  // At most 63 coordinates in the integer stages: their squared distances stay below 2^32.
+  d1_ = std::min({o.dims, D, 62});
+  d2_ = std::clamp(o.dims2, d1_, std::min(D, 63));
   hs_ = (d1_ + kLanes - 1) / kLanes * kLanes;
-  ts_ = (D - d2_ + kLanes - 1) / kLanes * kLanes;
+  rs_ = (D + kLanes - 1) / kLanes * kLanes;
+  ph_ = (d1_ + 1) / 2;
+  pm_ = (d2_ - d1_ + 1) / 2;
   const std::int64_t N = static_cast<std::int64_t>(n_);
 
   // --- PCA: mean over all candidates, covariance over an even stride of them, full basis.
@@ -231,6 +248,9 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
     for (int t = 0; t < D; ++t) basis_[static_cast<std::size_t>(j) * D + t] = v[t * D + rank[j]];
   }
   explained_ = total > 0 ? kept / total : 1.0;
+  basis_t_.resize(basis_.size());
+  for (int j = 0; j < D; ++j)
+    for (int t = 0; t < D; ++t) basis_t_[static_cast<std::size_t>(t) * D + j] = basis_[static_cast<std::size_t>(j) * D + t];
 
   // --- Every candidate in the principal basis (double, stored float) and its norms beyond
   // dims and dims2 (summed from the coordinates themselves: no cancellation).
@@ -243,13 +263,8 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
     for (std::int64_t c = 0; c < N; ++c) {
       const float* f = C.feature(c);
       for (int t = 0; t < D; ++t) x[t] = f[t] - mean_[t];
-      for (int j = 0; j < D; ++j) {
-        const double* u = &basis_[static_cast<std::size_t>(j) * D];
-        double s = 0;
-        for (int t = 0; t < D; ++t) s += u[t] * x[t];
-        y[j] = s;
-        pc[static_cast<std::size_t>(c) * D + j] = static_cast<float>(s);
-      }
+      project(x.data(), y.data());
+      for (int j = 0; j < D; ++j) pc[static_cast<std::size_t>(c) * D + j] = static_cast<float>(y[j]);
       double tail = 0, t1 = 0, t2 = 0;
       for (int j = D - 1; j >= 0; --j) {
         tail += y[j] * y[j];
@@ -327,13 +342,22 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
     blocks += clusters_[c].num_blocks;
   }
   const std::size_t lanes = static_cast<std::size_t>(blocks) * kLanes;
-  // Padding lanes: far away in the first coordinates (never survive stage 1), id -1.
-  head_.assign(lanes * d1_, 1e15f);
-  mid_.assign(lanes * (d2_ - d1_), 0.f);
-  tail_.assign(lanes * ts_, 0.f);
+  // The step of the integer coordinates: the largest magnitude of the stages' coordinates and
+  // norms maps to kQuant.
+  double top = 0;
+  for (std::int64_t c = 0; c < N; ++c) {
+    const float* x = &pc[static_cast<std::size_t>(c) * D];
+    for (int j = 0; j < d2_; ++j) top = std::max(top, static_cast<double>(std::abs(x[j])));
+    top = std::max({top, static_cast<double>(r1[c]), static_cast<double>(r2[c])});
+  }
+  qs_ = top > 0 ? top / kQuant : 1.0;
+  // Padding lanes: id -1 (masked out of every stage).
+  rows_.assign(lanes * rs_, 0.f);
   feat_.assign(lanes * D, 0.f);
   res1_.assign(lanes, 0.f);
-  res2_.assign(lanes, 0.f);
+  st1_.assign(static_cast<std::size_t>(blocks) * (ph_ + 2) * kLanes, 0);
+  st2_.assign(static_cast<std::size_t>(blocks) * (pm_ + 2) * kLanes, 0);
+  valid_.assign(blocks, 0);
   mu_dist_.assign(lanes, 0.f);
   id_.assign(lanes, -1);
   constexpr double kUp = 1.0 + 1e-6;  // radii rounded up on top of the search's margins
@@ -360,12 +384,25 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
       murad = std::max(murad, std::sqrt(sm));
       const std::size_t lane = static_cast<std::size_t>(clusters_[c].first_block) * kLanes + i;
       const std::size_t b = lane / kLanes, l = lane % kLanes;
-      for (int j = 0; j < d1_; ++j) head_[(b * d1_ + j) * kLanes + l] = pa[j];
-      for (int j = d1_; j < d2_; ++j) mid_[(b * (d2_ - d1_) + (j - d1_)) * kLanes + l] = pa[j];
-      std::copy(pa + d2_, pa + D, &tail_[lane * ts_]);
+      std::copy(pa, pa + D, &rows_[lane * rs_]);
       for (int t = 0; t < D; ++t) feat_[(b * D + t) * kLanes + l] = f[t];
       res1_[lane] = r1[a];
-      res2_[lane] = r2[a];
+      // The integer stages' record of the lane (see the header).
+      std::int32_t* s1 = &st1_[b * (ph_ + 2) * kLanes + l];
+      std::int32_t* s2 = &st2_[b * (pm_ + 2) * kLanes + l];
+      std::uint32_t hh = 0, mm = 0;
+      for (int j = 0; j < d2_; ++j) {
+        const std::int32_t x = quantise(pa[j]);
+        const int jj = j < d1_ ? j : j - d1_;
+        put_half((j < d1_ ? s1 : s2)[(jj / 2) * kLanes], jj % 2, x);
+        (j < d1_ ? hh : mm) += static_cast<std::uint32_t>(x * x);
+      }
+      s1[ph_ * kLanes] = static_cast<std::int32_t>(hh);
+      s1[(ph_ + 1) * kLanes] = quantise(r1[a]);
+      s2[pm_ * kLanes] = static_cast<std::int32_t>(mm);
+      s2[(pm_ + 1) * kLanes] = quantise(r2[a]);
+      #pragma omp atomic
+      valid_[b] |= static_cast<std::uint16_t>(1u << l);
       mu_dist_[lane] = static_cast<float>(std::sqrt(sm) * kUp);
       id_[lane] = a;
     }
@@ -381,6 +418,19 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   box_.swap(padded);
 }
 
+// y = V x: the principal coordinates of x (mean already subtracted), in double; each sum taken
+// over the entries in order, vectorised over the coordinates.
+void ExactSearch::project(const double* x, double* y) const {
+  const int D = dim_;
+  std::fill(y, y + D, 0.0);
+  for (int t = 0; t < D; ++t) {
+    const double xt = x[t];
+    const double* col = &basis_t_[static_cast<std::size_t>(t) * D];
+    #pragma omp simd
+    for (int j = 0; j < D; ++j) y[j] += col[j] * xt;
+  }
+}
+
 SearchCounters ExactSearch::counters() const {
   SearchCounters s;
   s.queries = n_queries_.load();
@@ -393,11 +443,11 @@ SearchCounters ExactSearch::counters() const {
 }
 
 std::size_t ExactSearch::memory_bytes() const {
-  const std::size_t floats = head_.size() + mid_.size() + tail_.size() + feat_.size() + res1_.size() + res2_.size() +
-                             mu_dist_.size() +
-                             mu_.size() + mu_rad_.size() + box_.size();
-  return sizeof(float) * floats + sizeof(std::int32_t) * id_.size() + sizeof(double) * (basis_.size() + mean_.size()) +
-         sizeof(Cluster) * clusters_.size() + sizeof(Node) * nodes_.size();
+  const std::size_t floats =
+      rows_.size() + feat_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
+  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + id_.size()) + 2 * valid_.size() +
+         sizeof(double) * (basis_.size() + mean_.size()) + sizeof(Cluster) * clusters_.size() +
+         sizeof(Node) * nodes_.size();
 }
 
 // The reference's own evaluation of lane `lane` (candidate id_[lane]) when its measured
@@ -416,46 +466,66 @@ inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, 
 }
 
 namespace {
-// Adds the squared differences of coordinates [0, n) of three query rows to the per-lane
-// accumulators of a block (coordinate-major, 16 lanes per coordinate).
-inline void accumulate(const float* block, int n, const float* y0, const float* y1, const float* y2, Lanes& a0,
-                       Lanes& a1, Lanes& a2) {
-  // Two chains per rotation: the sums wait on half as many dependent additions.
-  Lanes b0 = {}, b1 = {}, b2 = {};
-  int j = 0;
-  for (; j + 1 < n; j += 2) {
-    const Lanes pj = load(block + static_cast<std::size_t>(j) * kLanes);
-    const Lanes pk = load(block + static_cast<std::size_t>(j + 1) * kLanes);
-    // p - y (not y - p): the scalar becomes an embedded broadcast operand of the subtraction
-    // (one instruction instead of a broadcast and a subtraction); the square is the same bits.
-    const Lanes e0 = pj - y0[j], e1 = pj - y1[j], e2 = pj - y2[j];
-    const Lanes f0 = pk - y0[j + 1], f1 = pk - y1[j + 1], f2 = pk - y2[j + 1];
-    a0 += e0 * e0;
-    a1 += e1 * e1;
-    a2 += e2 * e2;
-    b0 += f0 * f0;
-    b1 += f1 * f1;
-    b2 += f2 * f2;
-  }
-  if (j < n) {
-    const Lanes pj = load(block + static_cast<std::size_t>(j) * kLanes);
-    const Lanes e0 = pj - y0[j], e1 = pj - y1[j], e2 = pj - y2[j];
-    a0 += e0 * e0;
-    a1 += e1 * e1;
-    a2 += e2 * e2;
-  }
-  a0 += b0;
-  a1 += b1;
-  a2 += b2;
+// Integer stages. 16 lanes of 32 bits; a lane of a "pair" vector holds two 16-bit coordinates.
+#if defined(__AVX512BW__)
+// (maskz forms with every lane: GCC 12 warns about the undefined source of the plain ones.)
+constexpr __mmask16 kAll = static_cast<__mmask16>(0xFFFF);
+
+// acc + a.lo * b.lo + a.hi * b.hi per 32-bit lane (signed 16-bit halves, wrapping sums).
+inline __m512i dot_pairs(__m512i acc, __m512i a, __m512i b) {
+#if defined(__AVX512VNNI__)
+  return _mm512_dpwssd_epi32(acc, a, b);
+#else
+  return _mm512_add_epi32(acc, _mm512_madd_epi16(a, b));
+#endif
 }
 
-// Per-lane bound min_r (a_r + (q_r - res)^2).
-inline Lanes stage_bound(Lanes a0, Lanes a1, Lanes a2, const float* q, const float* res) {
-  const Lanes r = load(res);
-  const Lanes g0 = q[0] - r, g1 = q[1] - r, g2 = q[2] - r;
-  return vmin(a0 + g0 * g0, vmin(a1 + g1 * g1, a2 + g2 * g2));
+// Per lane, for each rotation r: init[r] + sum over the n pairs k of block[k] . query[r * n + k]
+// (two chains per rotation: half as many dependent additions).
+inline void dot_block(const std::int32_t* block, int n, const std::int32_t* query, const __m512i init[3],
+                      __m512i out[3]) {
+  __m512i a[3] = {init[0], init[1], init[2]}, b[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(),
+                                                      _mm512_setzero_si512()};
+  int k = 0;
+  for (; k + 1 < n; k += 2) {
+    const __m512i u = _mm512_loadu_si512(block + static_cast<std::size_t>(k) * kLanes);
+    const __m512i v = _mm512_loadu_si512(block + static_cast<std::size_t>(k + 1) * kLanes);
+    for (int r = 0; r < 3; ++r) {
+      a[r] = dot_pairs(a[r], u, _mm512_set1_epi32(query[r * n + k]));
+      b[r] = dot_pairs(b[r], v, _mm512_set1_epi32(query[r * n + k + 1]));
+    }
+  }
+  if (k < n) {
+    const __m512i u = _mm512_loadu_si512(block + static_cast<std::size_t>(k) * kLanes);
+    for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_set1_epi32(query[r * n + k]));
+  }
+  for (int r = 0; r < 3; ++r) out[r] = _mm512_add_epi32(a[r], b[r]);
+}
+
+// Per lane min over r of e[r] + (norm - q[r])^2 (unsigned).
+inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t q[3]) {
+  __m512i m = _mm512_set1_epi32(-1);
+  for (int r = 0; r < 3; ++r) {
+    const __m512i g = _mm512_sub_epi32(norm, _mm512_set1_epi32(q[r]));
+    m = _mm512_maskz_min_epu32(kAll, m, _mm512_add_epi32(e[r], _mm512_mullo_epi32(g, g)));
+  }
+  return m;
+}
+#endif
+
+// The integer threshold of float threshold t (see scan_cluster): a stage ruled out by it has
+// sqrt(E) > sqrt(t) / step + sqrt(n), n the number of its quantised coordinates.
+inline std::uint32_t integer_threshold(float t, double step, int n) {
+  if (!(t < kInf)) return std::numeric_limits<std::uint32_t>::max();
+  const double x = std::sqrt(std::max(0.0, static_cast<double>(t))) / step + std::sqrt(static_cast<double>(n));
+  const double e = x * x * (1.0 + 1e-9) + 1.0;
+  return e >= 4294967295.0 ? std::numeric_limits<std::uint32_t>::max() : static_cast<std::uint32_t>(e);
 }
 }  // namespace
+
+std::int32_t ExactSearch::quantise(double x) const {
+  return static_cast<std::int32_t>(std::nearbyint(std::clamp(x / qs_, -static_cast<double>(kQuant), static_cast<double>(kQuant))));
+}
 
 // Lower bound of every candidate below node n: min over rotations of the squared distance of
 // the query's first coordinates to the node's box plus the gap of the trailing norms.
@@ -479,89 +549,153 @@ inline float ExactSearch::box_bound(const float* b, float res_lo, float res_hi, 
   return best;
 }
 
-// Unmasked query, one leaf. For the 16 lanes of each block: stage 1 (coordinates [0, dims)
-// plus the gap of the norms beyond), stage 2 (up to dims2) for blocks with a lane left; the
-// lanes left are queued with a prefetch of their rows, then completed from their rows (the
-// distance up to rounding) and evaluated with the reference's function if they can still win.
+// Refreshes s.thr (threshold by count - c_min, see lane_thresholds) for `best` when it changed;
+// returns its size.
+inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const {
+  const std::vector<double>& table = *p.factor_sq;
+  const int K = static_cast<int>(std::min<std::size_t>(table.size(), Scratch::kThr));
+  if (s.thr_best == best.penalised && s.thr_table == &table) return K;
+  for (int d = 0; d < K; ++d) {
+    double f = table[d];
+    if (d == K - 1)
+      for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
+    s.thr[d] = threshold_f(s.slack * best.penalised, f);
+  }
+  for (int d = 0; d < kLanes; ++d) {
+    s.thr16[d] = s.thr[d < K ? d : K - 1];
+    s.e1thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d1_ + 1) : s.e1thr16[K - 1];
+    s.e2thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d2_ + 1) : s.e2thr16[K - 1];
+  }
+  s.thr_best = best.penalised;
+  s.thr_table = &table;
+  return K;
+}
+
+// Unmasked query, one leaf, in integers first. Stage 1 bounds each member with its first
+// `dims` coordinates plus the gap of the norms beyond (n1 = dims + 1 numbers), stage 2 with
+// `dims2` plus the gap of the norms beyond those (n2 = dims2 + 1): for each, member u and query
+// v (the float coordinates) are clamped to [-kQuant, kQuant] steps (a projection onto a box,
+// which brings no two points further apart) and rounded to integers U, V, so |U - V| <=
+// |u - v| / step + sqrt(n) and E = |U - V|^2, computed exactly as |U|^2 + |V|^2 - 2 U.V in
+// wrapping 32-bit arithmetic (E < 2^32: n2 (2 kQuant)^2 < 2^32 for dims2 <= 63), rules the member
+// out at float threshold t when sqrt(E) > sqrt(t) / step + sqrt(n) (integer_threshold). The
+// members left are completed in floats from their rows (the distance up to rounding) and
+// evaluated with the reference's function if they can still win.
 void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   ++s.visits;
-  const int D = dim_;
-  const float* y0 = s.y.data();
-  const float* y1 = y0 + D;
-  const float* y2 = y1 + D;
   const Cluster& cl = clusters_[c];
   s.survivors.clear();
   const float t1 = s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf;
   const bool per_lane = s.prune && p.counts;
+  const int K = per_lane ? ensure_thresholds(p, best, s) : 1;
+  const std::uint32_t e1all = integer_threshold(t1, qs_, d1_ + 1), e2all = integer_threshold(t1, qs_, d2_ + 1);
+#if defined(__AVX512BW__)
+  const __m512i e1thr = per_lane ? _mm512_load_si512(s.e1thr16) : _mm512_set1_epi32(static_cast<int>(e1all));
+  const __m512i e2thr = per_lane ? _mm512_load_si512(s.e2thr16) : _mm512_set1_epi32(static_cast<int>(e2all));
+  __m512i init_h[3], init_m[3];
+  for (int r = 0; r < 3; ++r) {
+    init_h[r] = _mm512_set1_epi32(static_cast<int>(s.qh[r]));
+    init_m[r] = _mm512_set1_epi32(static_cast<int>(s.qm[r]));
+  }
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
-    Lanes a0 = {}, a1 = {}, a2 = {};
-    accumulate(&head_[lb0 * d1_], d1_, y0, y1, y2, a0, a1, a2);
-    const Lanes bound1 = stage_bound(a0, a1, a2, s.res1, &res1_[lb0]);
-    if (!(hmin(bound1) <= t1)) continue;
+    const __mmask16 valid = valid_[b];
+    // Stage 1: E_head[r] = |U|^2 + |V_r|^2 - 2 U.V_r over the first coordinates, then the gap.
+    const std::int32_t* rec = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes];
+    const __m512i hh = _mm512_loadu_si512(rec + ph_ * kLanes);
+    __m512i ih[3], eh[3];
+    for (int r = 0; r < 3; ++r) ih[r] = _mm512_add_epi32(init_h[r], hh);
+    dot_block(rec, ph_, s.qa.data(), ih, eh);
+    const __m512i m1 = min_with_gap(eh, _mm512_loadu_si512(rec + (ph_ + 1) * kLanes), s.q1);
+    __mmask16 keep = _mm512_mask_cmple_epu32_mask(valid, m1, _mm512_set1_epi32(static_cast<int>(e1all)));
+    if (!keep) continue;
     // Each lane's own threshold: its factor from its count (the penalty rules out most of
     // the candidates a pass has already used).
-    Lanes tl;
+    __m512i level = _mm512_setzero_si512();
     if (per_lane) {
-      alignas(64) float th[kLanes];
-      lane_thresholds(lb0, p, best, s, th);
-      tl = load(th);
-      if (!(hmin(tl - bound1) >= 0.f)) {
-        const auto ok = bound1 <= tl;
-        bool any = false;
-        for (int l = 0; l < kLanes; ++l) any |= ok[l] != 0;
-        if (!any) continue;
-      }
-    } else {
-      tl = Lanes{} + t1;
+      // Tracked descents read the counts from their lane-ordered copy (one load instead of a
+      // gather); a copy older than the current counts holds lower ones, so count - c_min (at
+      // least 0) is no larger, the factor no larger (the table is sorted when tracked) and the
+      // threshold no smaller: conservative.
+      const __m512i cnt = s.lane_counts ? _mm512_loadu_si512(&lane_count_[lb0])
+                                        : _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid,
+                                                                      _mm512_loadu_si512(&id_[lb0]), p.counts, 4);
+      const __m512i diff = _mm512_maskz_max_epi32(
+          kAll, _mm512_sub_epi32(cnt, _mm512_set1_epi32(static_cast<int>(p.c_min))), _mm512_setzero_si512());
+      level = _mm512_maskz_min_epu32(kAll, diff, _mm512_set1_epi32(K - 1));
+      keep = _mm512_mask_cmple_epu32_mask(keep, m1, _mm512_maskz_permutexvar_epi32(kAll, level, e1thr));
+      if (!keep) continue;
     }
-    accumulate(&mid_[lb0 * (d2_ - d1_)], d2_ - d1_, y0 + d1_, y1 + d1_, y2 + d1_, a0, a1, a2);
-    const Lanes bound = stage_bound(a0, a1, a2, s.res2, &res2_[lb0]);
-    if (!(hmin(bound - tl) <= 0.f)) continue;
-    for (int l = 0; l < kLanes; ++l)
-      if (bound[l] <= tl[l] && id_[lb0 + l] >= 0) {
-        const std::size_t lane = lb0 + l;
-        for (int k = 0; k < ts_; k += kLanes) __builtin_prefetch(&tail_[lane * ts_ + k]);
-        s.survivors.push_back({lane, {a0[l], a1[l], a2[l]}});
-      }
+    // Stage 2: the next coordinates on top of E_head, then the gap beyond them.
+    const std::int32_t* rec2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes];
+    const __m512i mm = _mm512_loadu_si512(rec2 + pm_ * kLanes);
+    __m512i im[3], e2[3];
+    for (int r = 0; r < 3; ++r) im[r] = _mm512_add_epi32(_mm512_add_epi32(eh[r], init_m[r]), mm);
+    dot_block(rec2, pm_, s.qb.data(), im, e2);
+    const __m512i m2 = min_with_gap(e2, _mm512_loadu_si512(rec2 + (pm_ + 1) * kLanes), s.q2);
+    keep = _mm512_mask_cmple_epu32_mask(keep, m2, per_lane ? _mm512_maskz_permutexvar_epi32(kAll, level, e2thr) : e2thr);
+    for (unsigned bits = keep; bits; bits &= bits - 1) {
+      const std::size_t lane = lb0 + static_cast<std::size_t>(__builtin_ctz(bits));
+      for (int k = 0; k < rs_; k += kLanes) __builtin_prefetch(&rows_[lane * rs_ + k]);
+      s.survivors.push_back(lane);
+    }
   }
+#else
+  // The same, one lane at a time.
+  for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b)
+    for (int l = 0; l < kLanes; ++l) {
+      const std::size_t lane = static_cast<std::size_t>(b) * kLanes + l;
+      if (id_[lane] < 0) continue;
+      std::uint32_t thr1 = e1all, thr2 = e2all;
+      if (per_lane) {
+        const std::uint32_t cnt = s.lane_counts ? lane_count_[lane] : p.counts[id_[lane]];
+        const std::uint32_t d = std::min<std::uint32_t>(cnt > p.c_min ? cnt - p.c_min : 0, K - 1);
+        thr1 = s.e1thr16[d];
+        thr2 = s.e2thr16[d];
+      }
+      const std::int32_t* s1 = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes + l];
+      const std::int32_t* s2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes + l];
+      std::uint32_t m1 = std::numeric_limits<std::uint32_t>::max(), m2 = m1;
+      for (int r = 0; r < 3; ++r) {
+        std::uint32_t e = static_cast<std::uint32_t>(s1[ph_ * kLanes]) + s.qh[r];
+        for (int k = 0; k < ph_; ++k)
+          for (int i = 0; i < 2; ++i)
+            e += static_cast<std::uint32_t>(half(s1[k * kLanes], i) * half(s.qa[r * ph_ + k], i));
+        const std::int32_t g1 = s1[(ph_ + 1) * kLanes] - s.q1[r];
+        m1 = std::min(m1, e + static_cast<std::uint32_t>(g1 * g1));
+        e += static_cast<std::uint32_t>(s2[pm_ * kLanes]) + s.qm[r];
+        for (int k = 0; k < pm_; ++k)
+          for (int i = 0; i < 2; ++i)
+            e += static_cast<std::uint32_t>(half(s2[k * kLanes], i) * half(s.qb[r * pm_ + k], i));
+        const std::int32_t g2 = s2[(pm_ + 1) * kLanes] - s.q2[r];
+        m2 = std::min(m2, e + static_cast<std::uint32_t>(g2 * g2));
+      }
+      if (m1 <= thr1 && m2 <= thr2) s.survivors.push_back(lane);
+    }
+#endif
   s.lanes += s.survivors.size();
   float t = t1;
-  for (const Scratch::Survivor& sv : s.survivors) {
-    const float* row = &tail_[sv.lane * ts_];
+  const float* y0 = s.y.data();
+  const float* y1 = y0 + rs_;
+  const float* y2 = y1 + rs_;
+  for (const std::size_t lane : s.survivors) {
+    const float* row = &rows_[lane * rs_];
     Lanes u0 = {}, u1 = {}, u2 = {};
-    for (int k = 0; k < ts_; k += kLanes) {
+    for (int k = 0; k < rs_; k += kLanes) {
       const Lanes x = load(row + k);
-      const Lanes e0 = load(&s.yt[k]) - x, e1 = load(&s.yt[ts_ + k]) - x, e2 = load(&s.yt[2 * ts_ + k]) - x;
+      const Lanes e0 = load(y0 + k) - x, e1 = load(y1 + k) - x, e2 = load(y2 + k) - x;
       u0 += e0 * e0;
       u1 += e1 * e1;
       u2 += e2 * e2;
     }
-    const float dist = std::min(sv.a[0] + hsum(u0), std::min(sv.a[1] + hsum(u1), sv.a[2] + hsum(u2)));
+    const float dist = std::min(hsum(u0), std::min(hsum(u1), hsum(u2)));
     if (!(dist <= t)) continue;
     const double before = best.penalised;
-    evaluate(sv.lane, dist, q, p, s, best);
+    evaluate(lane, dist, q, p, s, best);
     if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
   }
 }
 
-// Refreshes s.thr (threshold by count - c_min, see lane_thresholds) for `best`; returns its size.
-int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const {
-  const std::vector<double>& table = *p.factor_sq;
-  const int K = static_cast<int>(std::min<std::size_t>(table.size(), Scratch::kThr));
-  if (s.thr_best != best.penalised || s.thr_table != &table) {
-    for (int d = 0; d < K; ++d) {
-      double f = table[d];
-      if (d == K - 1)
-        for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
-      s.thr[d] = threshold_f(s.slack * best.penalised, f);
-    }
-    for (int d = 0; d < kLanes; ++d) s.thr16[d] = s.thr[d < K ? d : K - 1];
-    s.thr_best = best.penalised;
-    s.thr_table = &table;
-  }
-  return K;
-}
 
 // Node i's smallest count m, and the box and trailing-norm range of its candidates whose count
 // is m: for a leaf from its members' counts (copied to lane_count_), for an inner node the union
@@ -600,9 +734,8 @@ void ExactSearch::track_node(std::size_t i, const std::uint32_t* counts) const {
   node_min_[i] = m;
   for (std::size_t l = l0; l < l1; ++l) {
     if (id_[l] < 0 || lane_count_[l] != m) continue;
-    const std::size_t b = l / kLanes, ln = l % kLanes;
     for (int j = 0; j < d1_; ++j) {
-      const float x = head_[(b * d1_ + j) * kLanes + ln];
+      const float x = rows_[l * rs_ + j];
       box[j] = std::min(box[j], x);
       box[hs_ + j] = std::max(box[hs_ + j], x);
     }
@@ -711,8 +844,8 @@ double ExactSearch::min_factor(int c, const Penalty& p, double floor) const {
 // Asks for the stage-1 data of leaf c.
 inline void ExactSearch::prefetch_leaf(int c) const {
   const Cluster& cl = clusters_[c];
-  const float* base = &head_[static_cast<std::size_t>(cl.first_block) * d1_ * kLanes];
-  const std::size_t lines = static_cast<std::size_t>(d1_) * cl.num_blocks;
+  const std::int32_t* base = &st1_[static_cast<std::size_t>(cl.first_block) * (ph_ + 2) * kLanes];
+  const std::size_t lines = static_cast<std::size_t>(ph_ + 2) * cl.num_blocks;  // 64 bytes each
   for (std::size_t i = 0; i < lines; ++i) __builtin_prefetch(base + i * kLanes);
 }
 
@@ -938,29 +1071,39 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
   } else {
     // The rotations in the principal basis (double, stored float), their first `dims`
     // coordinates and those from dims2 on as padded vectors, their norms beyond dims, dims2.
-    s.y.resize(3 * static_cast<std::size_t>(D));
+    s.y.assign(3 * static_cast<std::size_t>(rs_), 0.f);
     s.yh.assign(3 * static_cast<std::size_t>(hs_), 0.f);
-    s.yt.assign(3 * static_cast<std::size_t>(ts_), 0.f);
-    s.tmp.resize(D);
+    s.qa.assign(3 * static_cast<std::size_t>(ph_), 0);
+    s.qb.assign(3 * static_cast<std::size_t>(pm_), 0);
+    s.tmp.resize(2 * static_cast<std::size_t>(D));
     for (int r = 0; r < 3; ++r) {
       const float* v = q.rotated.data() + static_cast<std::size_t>(r) * D;
+      double* y = s.tmp.data() + D;
       for (int t = 0; t < D; ++t) s.tmp[t] = v[t] - mean_[t];
+      project(s.tmp.data(), y);
       double tail = 0, t1 = 0, t2 = 0;
       for (int j = D - 1; j >= 0; --j) {
-        const double* u = &basis_[static_cast<std::size_t>(j) * D];
-        double x = 0;
-        #pragma omp simd reduction(+ : x)
-        for (int t = 0; t < D; ++t) x += u[t] * s.tmp[t];
+        const double x = y[j];
         const float xf = static_cast<float>(x);
-        s.y[static_cast<std::size_t>(r) * D + j] = xf;
+        s.y[static_cast<std::size_t>(r) * rs_ + j] = xf;
         if (j < d1_) s.yh[static_cast<std::size_t>(r) * hs_ + j] = xf;
-        if (j >= d2_) s.yt[static_cast<std::size_t>(r) * ts_ + (j - d2_)] = xf;
         tail += x * x;
         if (j == d1_) t1 = tail;
         if (j == d2_) t2 = tail;
       }
       s.res1[r] = static_cast<float>(std::sqrt(t1));
-      s.res2[r] = static_cast<float>(std::sqrt(t2));
+      // The integer coordinates, quantised from the stored floats like the members'.
+      s.qh[r] = s.qm[r] = 0;
+      for (int j = 0; j < d2_; ++j) {
+        const std::int32_t x = quantise(s.y[static_cast<std::size_t>(r) * rs_ + j]);
+        const int jj = j < d1_ ? j : j - d1_;
+        // -2 x as the low (even coordinate) or high (odd) 16 bits.
+        put_half(j < d1_ ? s.qa[static_cast<std::size_t>(r) * ph_ + jj / 2] : s.qb[static_cast<std::size_t>(r) * pm_ + jj / 2],
+                 jj % 2, -2 * x);
+        (j < d1_ ? s.qh[r] : s.qm[r]) += static_cast<std::uint32_t>(x * x);
+      }
+      s.q1[r] = quantise(static_cast<float>(std::sqrt(t1)));
+      s.q2[r] = quantise(static_cast<float>(std::sqrt(t2)));
     }
     if (max_leaves > 0)
       limited = descend_limited(q, p, max_leaves, s, best);

@@ -42,9 +42,9 @@
 namespace surftex {
 
 struct ExactSearchOptions {
-  int dims = 16;                   ///< coordinates of the tree and of stage 1
-  int dims2 = 32;                  ///< coordinates of stage 2 (clamped to [dims, dim])
-  int leaf_size = 128;             ///< most candidates per leaf
+  int dims = 16;                   ///< coordinates of the tree and of stage 1 (at most 62)
+  int dims2 = 32;                  ///< coordinates of stage 2 (clamped to [dims, min(dim, 63)])
+  int leaf_size = 256;             ///< most candidates per leaf
   std::size_t pca_sample = 40000;  ///< candidates (evenly strided) used for the covariance
 };
 
@@ -100,6 +100,7 @@ class ExactSearch : public NeighbourSearch {
     float res_lo = 0, res_hi = 0;
   };
   struct Scratch;
+  void project(const double* x, double* y) const;
   float node_bound(std::int32_t n, const Scratch& s) const;
   float box_bound(const float* box, float res_lo, float res_hi, const Scratch& s) const;
   void prefetch_leaf(int c) const;
@@ -107,6 +108,7 @@ class ExactSearch : public NeighbourSearch {
   double min_factor(int c, const Penalty& p, double floor) const;
   int ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const;
   void lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s, float* out) const;
+  std::int32_t quantise(double x) const;
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
@@ -120,20 +122,28 @@ class ExactSearch : public NeighbourSearch {
   int d1_ = 0;   // tree and stage 1 coordinates
   int d2_ = 0;   // stage 2 coordinates
   int hs_ = 0;   // d1_ rounded up to 16
-  int ts_ = 0;   // floats per member row (dim_ - d2_ rounded up to 16)
+  int rs_ = 0;   // floats per member row (dim_ rounded up to 16)
+  int ph_ = 0, pm_ = 0;  // pairs of 16-bit coordinates per block in stage 1 / the rest of stage 2
+  double qs_ = 1;  // quantisation step of the stages' integer coordinates
   double explained_ = 0;
   std::vector<double> mean_;   // dim_
-  std::vector<double> basis_;  // dim_ x dim_, row j = principal direction j
+  std::vector<double> basis_;    // dim_ x dim_, row j = principal direction j
+  std::vector<double> basis_t_;  // the same transposed (project)
   std::vector<Node> nodes_;    // depth-first order, root 0
   std::vector<float> box_;     // per node: hs_ lower then hs_ upper bounds
   std::vector<Cluster> clusters_;
   int mpad_ = 0;  // leaves rounded up to a multiple of 16 (leaf arrays are padded)
   std::vector<float> mu_, mu_rad_;  // leaf centroids mu_[t * mpad_ + c] and radii
-  // Members, lane = block * 16 + l: head_[(b * d1_ + j) * 16 + l] the first coordinates,
-  // mid_[(b * (d2_ - d1_) + j - d1_) * 16 + l] the next ones, tail_[lane * ts_ + j - d2_]
-  // the others, feat_[(b * dim_ + t) * 16 + l] the features, res1_/res2_[lane] the norms
-  // beyond d1_ / d2_.
-  std::vector<float> head_, mid_, tail_, feat_, res1_, res2_;
+  // Members, lane = block * 16 + l: rows_[lane * rs_ + j] all coordinates (zero padded),
+  // feat_[(b * dim_ + t) * 16 + l] the features, res1_[lane] the norm beyond d1_. The stages'
+  // integer coordinates (see scan_cluster), one record of 16-lane rows per block and stage:
+  // st1_[(b * (ph_ + 2) + k) * 16 + l] for k < ph_ coordinates 2 k and 2 k + 1 (< d1_, else 0)
+  // as the low and high 16 bits, then the row of their sums of squares and the row of the
+  // norms beyond d1_; st2_ the same for coordinates d1_ + 2 k (+ 1) < d2_ (pm_ pairs) and the
+  // norms beyond d2_. valid_[b]: the block's lanes holding a candidate, one bit each.
+  std::vector<float> rows_, feat_, res1_;
+  std::vector<std::int32_t> st1_, st2_;
+  std::vector<std::uint16_t> valid_;
   std::vector<float> mu_dist_;  // per lane: distance of the features to the leaf centroid
   std::vector<std::int32_t> id_;  // candidate index per lane, -1 for padding
 
