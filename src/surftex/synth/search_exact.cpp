@@ -248,9 +248,10 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
     for (int t = 0; t < D; ++t) basis_[static_cast<std::size_t>(j) * D + t] = v[t * D + rank[j]];
   }
   explained_ = total > 0 ? kept / total : 1.0;
-  basis_t_.resize(basis_.size());
+  pd_ = (D + 31) / 32 * 32;
+  basis_t_.assign(static_cast<std::size_t>(D) * pd_, 0.0);
   for (int j = 0; j < D; ++j)
-    for (int t = 0; t < D; ++t) basis_t_[static_cast<std::size_t>(t) * D + j] = basis_[static_cast<std::size_t>(j) * D + t];
+    for (int t = 0; t < D; ++t) basis_t_[static_cast<std::size_t>(t) * pd_ + j] = basis_[static_cast<std::size_t>(j) * D + t];
 
   // --- Every candidate in the principal basis (double, stored float) and its norms beyond
   // dims and dims2 (summed from the coordinates themselves: no cancellation).
@@ -258,12 +259,12 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   std::vector<float> r1(N), r2(N);
   #pragma omp parallel
   {
-    std::vector<double> x(D), y(D);
+    std::vector<double> x(D), y(pd_);
     #pragma omp for schedule(static)
     for (std::int64_t c = 0; c < N; ++c) {
       const float* f = C.feature(c);
       for (int t = 0; t < D; ++t) x[t] = f[t] - mean_[t];
-      project(x.data(), y.data());
+      project(x.data(), 1, y.data());
       for (int j = 0; j < D; ++j) pc[static_cast<std::size_t>(c) * D + j] = static_cast<float>(y[j]);
       double tail = 0, t1 = 0, t2 = 0;
       for (int j = D - 1; j >= 0; --j) {
@@ -418,16 +419,29 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   box_.swap(padded);
 }
 
-// y = V x: the principal coordinates of x (mean already subtracted), in double; each sum taken
-// over the entries in order, vectorised over the coordinates.
-void ExactSearch::project(const double* x, double* y) const {
+// y_r = V x_r for `rows` vectors x_r (x[r * dim + t], mean already subtracted): their principal
+// coordinates in double, y[r * pd_ + j] (zero padded to pd_). Each sum is taken over the entries
+// in order; 32 coordinates of every row at a time, so that the accumulators stay in registers
+// and each column of the basis is read once for all rows.
+void ExactSearch::project(const double* x, int rows, double* y) const {
+  typedef double Doubles __attribute__((vector_size(64)));  // 8 doubles
+  constexpr int kW = 8, kChunk = 4;                            // 32 coordinates at a time
   const int D = dim_;
-  std::fill(y, y + D, 0.0);
-  for (int t = 0; t < D; ++t) {
-    const double xt = x[t];
-    const double* col = &basis_t_[static_cast<std::size_t>(t) * D];
-    #pragma omp simd
-    for (int j = 0; j < D; ++j) y[j] += col[j] * xt;
+  for (int j0 = 0; j0 < pd_; j0 += kW * kChunk) {
+    for (int r0 = 0; r0 < rows; r0 += 3) {
+      const int nr = std::min(3, rows - r0);
+      Doubles acc[3][kChunk] = {};
+      for (int t = 0; t < D; ++t) {
+        const double* col = &basis_t_[static_cast<std::size_t>(t) * pd_ + j0];
+        Doubles c[kChunk];
+        std::memcpy(c, col, sizeof c);
+        for (int r = 0; r < nr; ++r) {
+          const double xt = x[static_cast<std::size_t>(r0 + r) * D + t];
+          for (int k = 0; k < kChunk; ++k) acc[r][k] += c[k] * xt;
+        }
+      }
+      for (int r = 0; r < nr; ++r) std::memcpy(&y[static_cast<std::size_t>(r0 + r) * pd_ + j0], acc[r], sizeof acc[r]);
+    }
   }
 }
 
@@ -1075,12 +1089,13 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
     s.yh.assign(3 * static_cast<std::size_t>(hs_), 0.f);
     s.qa.assign(3 * static_cast<std::size_t>(ph_), 0);
     s.qb.assign(3 * static_cast<std::size_t>(pm_), 0);
-    s.tmp.resize(2 * static_cast<std::size_t>(D));
+    s.tmp.resize(3 * static_cast<std::size_t>(D + pd_));
+    double* ys = s.tmp.data() + 3 * static_cast<std::size_t>(D);
+    for (int r = 0; r < 3; ++r)
+      for (int t = 0; t < D; ++t) s.tmp[static_cast<std::size_t>(r) * D + t] = q.rotated[static_cast<std::size_t>(r) * D + t] - mean_[t];
+    project(s.tmp.data(), 3, ys);
     for (int r = 0; r < 3; ++r) {
-      const float* v = q.rotated.data() + static_cast<std::size_t>(r) * D;
-      double* y = s.tmp.data() + D;
-      for (int t = 0; t < D; ++t) s.tmp[t] = v[t] - mean_[t];
-      project(s.tmp.data(), y);
+      const double* y = ys + static_cast<std::size_t>(r) * pd_;
       double tail = 0, t1 = 0, t2 = 0;
       for (int j = D - 1; j >= 0; --j) {
         const double x = y[j];

@@ -100,7 +100,7 @@ class ExactSearch : public NeighbourSearch {
     float res_lo = 0, res_hi = 0;
   };
   struct Scratch;
-  void project(const double* x, double* y) const;
+  void project(const double* x, int rows, double* y) const;
   float node_bound(std::int32_t n, const Scratch& s) const;
   float box_bound(const float* box, float res_lo, float res_hi, const Scratch& s) const;
   void prefetch_leaf(int c) const;
@@ -128,7 +128,8 @@ class ExactSearch : public NeighbourSearch {
   double explained_ = 0;
   std::vector<double> mean_;   // dim_
   std::vector<double> basis_;    // dim_ x dim_, row j = principal direction j
-  std::vector<double> basis_t_;  // the same transposed (project)
+  std::vector<double> basis_t_;  // the same transposed, rows padded to pd_ (project)
+  int pd_ = 0;                   // dim_ rounded up to 32
   std::vector<Node> nodes_;    // depth-first order, root 0
   std::vector<float> box_;     // per node: hs_ lower then hs_ upper bounds
   std::vector<Cluster> clusters_;
