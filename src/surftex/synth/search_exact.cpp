@@ -163,6 +163,8 @@ struct ExactSearch::Scratch {
   std::uint32_t qh[3] = {0, 0, 0}, qm[3] = {0, 0, 0};
   std::int32_t q1[3] = {0, 0, 0}, q2[3] = {0, 0, 0};
   std::vector<std::size_t> survivors;  // lanes left after stage 2
+  std::vector<std::int32_t> mq, mw;     // masked queries: the integer rows and masks (scan_masked)
+  int mask_n = 0;
   struct Entry {
     float all;    // bound of every candidate below the node
     float low;    // bound of those with the tracked minimum count (tracked descents only)
@@ -354,7 +356,20 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   qs_ = top > 0 ? top / kQuant : 1.0;
   // Padding lanes: id -1 (masked out of every stage).
   rows_.assign(lanes * rs_, 0.f);
-  feat_.assign(lanes * D, 0.f);
+  // Features for masked queries as 16-bit integers (scan_cluster_masked): centred on the middle
+  // of their range, at most fq_ steps either side, fq_ such that D (2 fq_)^2 < 2^32.
+  {
+    float lo = kInf, hi = -kInf;
+    for (const float x : C.features) {
+      lo = std::min(lo, x);
+      hi = std::max(hi, x);
+    }
+    fq_ = static_cast<int>(std::min(2047.0, std::floor(std::sqrt(4294967295.0 / D) / 2) - 1));
+    fmid_ = 0.5 * (static_cast<double>(lo) + hi);
+    fs_ = hi > lo ? 0.5 * (static_cast<double>(hi) - lo) / fq_ : 1.0;
+  }
+  fp_ = (D + 1) / 2;
+  featq_.assign(static_cast<std::size_t>(blocks) * fp_ * kLanes, 0);
   res1_.assign(lanes, 0.f);
   st1_.assign(static_cast<std::size_t>(blocks) * (ph_ + 2) * kLanes, 0);
   st2_.assign(static_cast<std::size_t>(blocks) * (pm_ + 2) * kLanes, 0);
@@ -386,7 +401,7 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
       const std::size_t lane = static_cast<std::size_t>(clusters_[c].first_block) * kLanes + i;
       const std::size_t b = lane / kLanes, l = lane % kLanes;
       std::copy(pa, pa + D, &rows_[lane * rs_]);
-      for (int t = 0; t < D; ++t) feat_[(b * D + t) * kLanes + l] = f[t];
+      for (int t = 0; t < D; ++t) put_half(featq_[(b * fp_ + t / 2) * kLanes + l], t % 2, quantise_feature(f[t]));
       res1_[lane] = r1[a];
       // The integer stages' record of the lane (see the header).
       std::int32_t* s1 = &st1_[b * (ph_ + 2) * kLanes + l];
@@ -458,8 +473,8 @@ SearchCounters ExactSearch::counters() const {
 
 std::size_t ExactSearch::memory_bytes() const {
   const std::size_t floats =
-      rows_.size() + feat_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
-  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + id_.size()) + 2 * valid_.size() +
+      rows_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
+  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + featq_.size() + id_.size()) + 2 * valid_.size() +
          sizeof(double) * (basis_.size() + mean_.size()) + sizeof(Cluster) * clusters_.size() +
          sizeof(Node) * nodes_.size();
 }
@@ -536,6 +551,11 @@ inline std::uint32_t integer_threshold(float t, double step, int n) {
   return e >= 4294967295.0 ? std::numeric_limits<std::uint32_t>::max() : static_cast<std::uint32_t>(e);
 }
 }  // namespace
+
+std::int32_t ExactSearch::quantise_feature(double x) const {
+  return static_cast<std::int32_t>(
+      std::nearbyint(std::clamp((x - fmid_) / fs_, -static_cast<double>(fq_), static_cast<double>(fq_))));
+}
 
 std::int32_t ExactSearch::quantise(double x) const {
   return static_cast<std::int32_t>(std::nearbyint(std::clamp(x / qs_, -static_cast<double>(kQuant), static_cast<double>(kQuant))));
@@ -962,29 +982,37 @@ bool ExactSearch::descend_limited(const Query& q, const Penalty& p, int max_leav
 
 // Masked query, one leaf: per lane the triangle-inequality bound min_r (|q_r - mu|_w -
 // |a - mu|)_+^2 against the lane's own threshold (its factor); the blocks with a lane left get
-// the weighted distance of their members in the original coordinates, and the lanes that can
-// still win the reference's evaluation.
+// the masked distance in integers: the entries of weight 1 (a lower bound for weights in
+// [0, 1]), features and query clamped to the features' range and rounded to fs_ steps, so that
+// with E the exact integer sum over the n such entries, |q - a|_w >= fs_ (sqrt(E) - sqrt(n))
+// (as in scan_cluster); the lanes whose bound can still win get the reference's evaluation.
 void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   ++s.visits;
-  const int D = dim_;
-  const float* q0 = q.rotated.data();
-  const float* q1 = q0 + D;
-  const float* q2 = q1 + D;
-  const float* w0 = q.weight.data();
-  const float* w1 = w0 + D;
-  const float* w2 = w1 + D;
   const float dm0 = s.dm[c], dm1 = s.dm[mpad_ + c], dm2 = s.dm[2 * static_cast<std::size_t>(mpad_) + c];
   const bool per_lane = s.prune && p.counts;
+  const int K = per_lane ? ensure_thresholds(p, best, s) : 1;
+  const float t1 = s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf;
+  // Integer thresholds by level (refreshed per leaf: a better best found in between only
+  // leaves them too large, which is conservative).
+  std::uint32_t ethr[kLanes];
+  for (int d = 0; d < kLanes; ++d)
+    ethr[d] = integer_threshold(per_lane ? s.thr16[d] : t1, fs_, s.mask_n);
   const Cluster& cl = clusters_[c];
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
     Lanes tl;
+    std::int32_t level[kLanes] = {};
     if (per_lane) {
+      for (int l = 0; l < kLanes; ++l) {
+        if (id_[lb0 + l] < 0) continue;
+        const std::uint32_t cnt = s.lane_counts ? lane_count_[lb0 + l] : p.counts[id_[lb0 + l]];
+        level[l] = static_cast<std::int32_t>(std::min<std::uint32_t>(cnt > p.c_min ? cnt - p.c_min : 0, K - 1));
+      }
       alignas(64) float th[kLanes];
-      lane_thresholds(lb0, p, best, s, th);
+      for (int l = 0; l < kLanes; ++l) th[l] = id_[lb0 + l] < 0 ? -kInf : s.thr16[level[l]];
       tl = load(th);
     } else {
-      tl = Lanes{} + (s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf);
+      tl = Lanes{} + t1;
     }
     if (s.prune) {
       const Lanes md = load(&mu_dist_[lb0]);
@@ -992,20 +1020,40 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       const Lanes lb = vmin(e0 * e0, vmin(e1 * e1, e2 * e2));
       if (!(hmin(lb - tl) <= 0.f)) continue;
     }
-    Lanes a0 = {}, a1 = {}, a2 = {};
-    const float* fb = &feat_[lb0 * D];
-    for (int t = 0; t < D; ++t) {
-      const Lanes ft = load(fb + static_cast<std::size_t>(t) * kLanes);
-      const Lanes e0 = q0[t] - ft, e1 = q1[t] - ft, e2 = q2[t] - ft;
-      a0 += w0[t] * (e0 * e0);
-      a1 += w1[t] * (e1 * e1);
-      a2 += w2[t] * (e2 * e2);
+    const std::int32_t* fb = &featq_[static_cast<std::size_t>(b) * fp_ * kLanes];
+    std::uint32_t e[kLanes];
+#if defined(__AVX512BW__)
+    __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+    for (int k = 0; k < fp_; ++k) {
+      const __m512i v = _mm512_loadu_si512(fb + static_cast<std::size_t>(k) * kLanes);
+      for (int r = 0; r < 3; ++r) {
+        const __m512i d = _mm512_and_si512(_mm512_sub_epi16(v, _mm512_set1_epi32(s.mq[r * fp_ + k])),
+                                           _mm512_set1_epi32(s.mw[r * fp_ + k]));
+        a[r] = dot_pairs(a[r], d, d);
+      }
     }
-    const Lanes dist = vmin(a0, vmin(a1, a2));
-    if (!(hmin(dist - tl) <= 0.f)) continue;
-    s.lanes += kLanes;
-    for (int l = 0; l < kLanes; ++l)
-      if (dist[l] <= tl[l]) evaluate(lb0 + l, dist[l], q, p, s, best);
+    _mm512_storeu_si512(e, _mm512_maskz_min_epu32(kAll, a[0], _mm512_maskz_min_epu32(kAll, a[1], a[2])));
+#else
+    for (int l = 0; l < kLanes; ++l) {
+      e[l] = std::numeric_limits<std::uint32_t>::max();
+      for (int r = 0; r < 3; ++r) {
+        std::uint32_t sum = 0;
+        for (int k = 0; k < fp_; ++k)
+          for (int i = 0; i < 2; ++i) {
+            if (!half(s.mw[r * fp_ + k], i)) continue;
+            const std::int32_t d = half(fb[static_cast<std::size_t>(k) * kLanes + l], i) - half(s.mq[r * fp_ + k], i);
+            sum += static_cast<std::uint32_t>(d * d);
+          }
+        e[l] = std::min(e[l], sum);
+      }
+    }
+#endif
+    for (int l = 0; l < kLanes; ++l) {
+      if (id_[lb0 + l] < 0 || e[l] > ethr[level[l]]) continue;
+      ++s.lanes;
+      const double root = std::max(0.0, std::sqrt(static_cast<double>(e[l])) - std::sqrt(static_cast<double>(s.mask_n)));
+      evaluate(lb0 + l, static_cast<float>(fs_ * fs_ * root * root * (1.0 - 1e-6)), q, p, s, best);
+    }
   }
 }
 
@@ -1019,6 +1067,21 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   // The triangle inequality needs |x|_w <= |x|: weights in [0, 1] (they are 0 or 1).
   for (float x : q.weight)
     if (!(x >= 0.f && x <= 1.f)) s.prune = false;
+  // The integer query of scan_cluster_masked: per rotation the entries of weight 1, rounded,
+  // with a mask of all ones (0 elsewhere), two to a 32-bit pair; mask_n the most such entries.
+  s.mq.assign(3 * static_cast<std::size_t>(fp_), 0);
+  s.mw.assign(3 * static_cast<std::size_t>(fp_), 0);
+  s.mask_n = 0;
+  for (int r = 0; r < 3; ++r) {
+    int n = 0;
+    for (int t = 0; t < D; ++t) {
+      if (!(q.weight[static_cast<std::size_t>(r) * D + t] >= 1.f)) continue;
+      ++n;
+      put_half(s.mq[static_cast<std::size_t>(r) * fp_ + t / 2], t % 2, quantise_feature(q.rotated[static_cast<std::size_t>(r) * D + t]));
+      put_half(s.mw[static_cast<std::size_t>(r) * fp_ + t / 2], t % 2, -1);
+    }
+    s.mask_n = std::max(s.mask_n, n);
+  }
   s.lb.resize(mpad_);
   s.dm.resize(3 * static_cast<std::size_t>(mpad_));
   float* lb = s.lb.data();

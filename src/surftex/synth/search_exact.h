@@ -109,6 +109,7 @@ class ExactSearch : public NeighbourSearch {
   int ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const;
   void lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s, float* out) const;
   std::int32_t quantise(double x) const;
+  std::int32_t quantise_feature(double x) const;
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
@@ -136,13 +137,17 @@ class ExactSearch : public NeighbourSearch {
   int mpad_ = 0;  // leaves rounded up to a multiple of 16 (leaf arrays are padded)
   std::vector<float> mu_, mu_rad_;  // leaf centroids mu_[t * mpad_ + c] and radii
   // Members, lane = block * 16 + l: rows_[lane * rs_ + j] all coordinates (zero padded),
-  // feat_[(b * dim_ + t) * 16 + l] the features, res1_[lane] the norm beyond d1_. The stages'
+  // featq_[(b * fp_ + t / 2) * 16 + l] the features as integers (quantise_feature), two to a
+  // pair, res1_[lane] the norm beyond d1_. The stages'
   // integer coordinates (see scan_cluster), one record of 16-lane rows per block and stage:
   // st1_[(b * (ph_ + 2) + k) * 16 + l] for k < ph_ coordinates 2 k and 2 k + 1 (< d1_, else 0)
   // as the low and high 16 bits, then the row of their sums of squares and the row of the
   // norms beyond d1_; st2_ the same for coordinates d1_ + 2 k (+ 1) < d2_ (pm_ pairs) and the
   // norms beyond d2_. valid_[b]: the block's lanes holding a candidate, one bit each.
-  std::vector<float> rows_, feat_, res1_;
+  std::vector<float> rows_, res1_;
+  std::vector<std::int32_t> featq_;
+  int fp_ = 0, fq_ = 0;            // feature pairs per lane; their largest integer magnitude
+  double fmid_ = 0, fs_ = 1;       // features' middle and step
   std::vector<std::int32_t> st1_, st2_;
   std::vector<std::uint16_t> valid_;
   std::vector<float> mu_dist_;  // per lane: distance of the features to the leaf centroid
