@@ -434,30 +434,35 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   box_.swap(padded);
 }
 
-// y_r = V x_r for `rows` vectors x_r (x[r * dim + t], mean already subtracted): their principal
-// coordinates in double, y[r * pd_ + j] (zero padded to pd_). Each sum is taken over the entries
-// in order; 32 coordinates of every row at a time, so that the accumulators stay in registers
-// and each column of the basis is read once for all rows.
-void ExactSearch::project(const double* x, int rows, double* y) const {
+namespace {
+// y_r = V x_r for R vectors x_r (x[r * D + t], mean already subtracted) with V^T given as
+// basis_t (D rows of pd >= D doubles, a multiple of 32): their principal coordinates in double,
+// y[r * pd + j] (zero padded). Each sum is taken over the entries in order; 32 coordinates of
+// every row at a time, so that the accumulators stay in registers and each column of the
+// basis is read once for all rows.
+template <int R>
+void project_rows(const double* basis_t, int D, int pd, const double* x, double* y) {
   typedef double Doubles __attribute__((vector_size(64)));  // 8 doubles
-  constexpr int kW = 8, kChunk = 4;                            // 32 coordinates at a time
-  const int D = dim_;
-  for (int j0 = 0; j0 < pd_; j0 += kW * kChunk) {
-    for (int r0 = 0; r0 < rows; r0 += 3) {
-      const int nr = std::min(3, rows - r0);
-      Doubles acc[3][kChunk] = {};
-      for (int t = 0; t < D; ++t) {
-        const double* col = &basis_t_[static_cast<std::size_t>(t) * pd_ + j0];
-        Doubles c[kChunk];
-        std::memcpy(c, col, sizeof c);
-        for (int r = 0; r < nr; ++r) {
-          const double xt = x[static_cast<std::size_t>(r0 + r) * D + t];
-          for (int k = 0; k < kChunk; ++k) acc[r][k] += c[k] * xt;
-        }
+  constexpr int kChunk = 4;                                  // 32 coordinates at a time
+  for (int j0 = 0; j0 < pd; j0 += 8 * kChunk) {
+    Doubles acc[R][kChunk] = {};
+    for (int t = 0; t < D; ++t) {
+      Doubles c[kChunk];
+      std::memcpy(c, &basis_t[static_cast<std::size_t>(t) * pd + j0], sizeof c);
+      for (int r = 0; r < R; ++r) {
+        const double xt = x[static_cast<std::size_t>(r) * D + t];
+        for (int k = 0; k < kChunk; ++k) acc[r][k] += c[k] * xt;
       }
-      for (int r = 0; r < nr; ++r) std::memcpy(&y[static_cast<std::size_t>(r0 + r) * pd_ + j0], acc[r], sizeof acc[r]);
     }
+    for (int r = 0; r < R; ++r) std::memcpy(&y[static_cast<std::size_t>(r) * pd + j0], acc[r], sizeof acc[r]);
   }
+}
+}  // namespace
+
+void ExactSearch::project(const double* x, int rows, double* y) const {
+  if (rows == 3) return project_rows<3>(basis_t_.data(), dim_, pd_, x, y);
+  for (int r = 0; r < rows; ++r)
+    project_rows<1>(basis_t_.data(), dim_, pd_, x + static_cast<std::size_t>(r) * dim_, y + static_cast<std::size_t>(r) * pd_);
 }
 
 SearchCounters ExactSearch::counters() const {
