@@ -484,6 +484,39 @@ std::size_t ExactSearch::memory_bytes() const {
          sizeof(Node) * nodes_.size();
 }
 
+namespace {
+// The integer threshold of float threshold t (see scan_cluster): a stage ruled out by it has
+// sqrt(E) > sqrt(t) / step + sqrt(n), n the number of its quantised coordinates.
+inline std::uint32_t integer_threshold(float t, double step, int n) {
+  if (!(t < kInf)) return std::numeric_limits<std::uint32_t>::max();
+  const double x = std::sqrt(std::max(0.0, static_cast<double>(t))) / step + std::sqrt(static_cast<double>(n));
+  const double e = x * x * (1.0 + 1e-9) + 1.0;
+  return e >= 4294967295.0 ? std::numeric_limits<std::uint32_t>::max() : static_cast<std::uint32_t>(e);
+}
+}  // namespace
+
+// Refreshes s.thr (threshold by count - c_min, see lane_thresholds) for `best` when it changed;
+// returns its size.
+inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const {
+  const std::vector<double>& table = *p.factor_sq;
+  const int K = static_cast<int>(std::min<std::size_t>(table.size(), Scratch::kThr));
+  if (s.thr_best == best.penalised && s.thr_table == &table) return K;
+  for (int d = 0; d < K; ++d) {
+    double f = table[d];
+    if (d == K - 1)
+      for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
+    s.thr[d] = threshold_f(s.slack * best.penalised, f);
+  }
+  for (int d = 0; d < kLanes; ++d) {
+    s.thr16[d] = s.thr[d < K ? d : K - 1];
+    s.e1thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d1_ + 1) : s.e1thr16[K - 1];
+    s.e2thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d2_ + 1) : s.e2thr16[K - 1];
+  }
+  s.thr_best = best.penalised;
+  s.thr_table = &table;
+  return K;
+}
+
 // The reference's own evaluation of lane `lane` (candidate id_[lane]) when its measured
 // distance `dist` (within rounding of the true one) times its factor can still win or tie.
 inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, const Penalty& p, Scratch& s,
@@ -491,7 +524,19 @@ inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, 
   const std::int64_t a = id_[lane];
   if (a < 0) return;
   const double f = p.factor(static_cast<std::size_t>(a));
-  if (s.prune && static_cast<double>(dist) > threshold(s.slack * best.penalised, f)) return;
+  if (s.prune) {
+    // The threshold of the lane's count from the table (no smaller than its own: see
+    // lane_thresholds), without counts the one of factor 1.
+    float t;
+    if (p.counts) {
+      const int K = ensure_thresholds(p, best, s);
+      const std::uint32_t c = p.counts[a];
+      t = s.thr[std::min<std::uint32_t>(c > p.c_min ? c - p.c_min : 0, K - 1)];
+    } else {
+      t = threshold_f(s.slack * best.penalised, f);
+    }
+    if (dist > t) return;
+  }
   float dd;
   int r;
   best_rotation(q, c_->feature(static_cast<std::size_t>(a)), dd, r);
@@ -547,14 +592,6 @@ inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t
 }
 #endif
 
-// The integer threshold of float threshold t (see scan_cluster): a stage ruled out by it has
-// sqrt(E) > sqrt(t) / step + sqrt(n), n the number of its quantised coordinates.
-inline std::uint32_t integer_threshold(float t, double step, int n) {
-  if (!(t < kInf)) return std::numeric_limits<std::uint32_t>::max();
-  const double x = std::sqrt(std::max(0.0, static_cast<double>(t))) / step + std::sqrt(static_cast<double>(n));
-  const double e = x * x * (1.0 + 1e-9) + 1.0;
-  return e >= 4294967295.0 ? std::numeric_limits<std::uint32_t>::max() : static_cast<std::uint32_t>(e);
-}
 }  // namespace
 
 std::int32_t ExactSearch::quantise_feature(double x) const {
@@ -586,28 +623,6 @@ inline float ExactSearch::box_bound(const float* b, float res_lo, float res_hi, 
     best = std::min(best, hsum(acc) + g * g);
   }
   return best;
-}
-
-// Refreshes s.thr (threshold by count - c_min, see lane_thresholds) for `best` when it changed;
-// returns its size.
-inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const {
-  const std::vector<double>& table = *p.factor_sq;
-  const int K = static_cast<int>(std::min<std::size_t>(table.size(), Scratch::kThr));
-  if (s.thr_best == best.penalised && s.thr_table == &table) return K;
-  for (int d = 0; d < K; ++d) {
-    double f = table[d];
-    if (d == K - 1)
-      for (std::size_t e = d; e < table.size(); ++e) f = std::min(f, table[e]);
-    s.thr[d] = threshold_f(s.slack * best.penalised, f);
-  }
-  for (int d = 0; d < kLanes; ++d) {
-    s.thr16[d] = s.thr[d < K ? d : K - 1];
-    s.e1thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d1_ + 1) : s.e1thr16[K - 1];
-    s.e2thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d2_ + 1) : s.e2thr16[K - 1];
-  }
-  s.thr_best = best.penalised;
-  s.thr_table = &table;
-  return K;
 }
 
 // Unmasked query, one leaf, in integers first. Stage 1 bounds each member with its first
