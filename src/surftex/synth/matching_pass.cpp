@@ -117,7 +117,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     // the other on a thread read much of the same index data: a cache effect only, the
     // results do not depend on the order.
     std::sort(key.begin(), key.begin() + nb);
-    #pragma omp parallel for schedule(dynamic, 8)
+    #pragma omp parallel for schedule(guided)
     for (std::int64_t j = 0; j < nb; ++j) {
       const std::size_t i = static_cast<std::size_t>(key[static_cast<std::size_t>(j)].second);
       found[i] = search.find(queries[i], p0);
