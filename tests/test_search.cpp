@@ -146,6 +146,11 @@ void expect_identical(const SynthesisResult& a, const SynthesisResult& b, const 
   EXPECT_EQ(0, std::memcmp(a.G.back().data(), b.G.back().data(), a.G.back().size() * sizeof(RGB))) << what;
 }
 
+const std::vector<double>& table_two() {
+  static const std::vector<double> t = penalty_table(2.0);
+  return t;
+}
+
 }  // namespace
 
 TEST(ExactSearch, MatchesBruteOnEveryQuery) {
@@ -164,6 +169,38 @@ TEST(ExactSearch, MatchesBruteOnEveryQuery) {
       EXPECT_GT(sc.masked_queries, 0u);
       // It prunes: far fewer reference evaluations than the brute force's one per candidate.
       EXPECT_LT(sc.exact_evaluations, sc.queries * C.size() / 4) << "level " << k;
+    }
+  }
+}
+
+TEST(ExactSearch, MatchesBruteWithCoarseStepsAndClampedQueries) {
+  const OneThread one;
+  // A few outliers 40 times further out set the integer stages' step, so that the other
+  // candidates use a few hundred steps; queries beyond every candidate are clamped. Both must
+  // leave the matches the reference's.
+  CandidateSet C = small_exemplar(3).candidates(2);
+  for (std::size_t c = 0; c < C.size(); c += 97)
+    for (int t = 0; t < C.dim; ++t) C.features[c * C.dim + t] = 40.f * C.features[c * C.dim + t] - 3000.f;
+  ExactSearchOptions small_leaves;
+  small_leaves.leaf_size = 8;
+  for (const ExactSearchOptions& o : {ExactSearchOptions{}, small_leaves}) {
+    const ExactSearch exact(C, o);
+    check_against_brute(C, exact, 31, 200, penalty_table(2.0));
+    const BruteForceSearch brute(C);
+    Rng rng(41);
+    std::vector<std::uint32_t> counts(C.size());
+    for (auto& c : counts) c = static_cast<std::uint32_t>(rng.below(3));
+    const Penalty p{counts.data(), 0, &table_two()};
+    for (int i = 0; i < 60; ++i) {
+      const float* base = C.feature(rng.below(C.size()));
+      std::vector<float> v(C.dim);
+      const float scale = i % 2 ? 60.f : -20.f;
+      for (int t = 0; t < C.dim; ++t) v[t] = scale * base[t] + static_cast<float>(rng.uniform());
+      std::vector<bool> missing(C.neighbourhood, false);
+      if (i % 3 == 1) missing[rng.below(C.neighbourhood)] = missing[rng.below(C.neighbourhood)] = true;
+      const Query q = make_query(v, C.neighbourhood, missing);
+      expect_same(exact.find(q, p), brute.find(q, p), "far query " + std::to_string(i));
+      expect_same(exact.find(q, Penalty{}), brute.find(q, Penalty{}), "far query " + std::to_string(i) + " no penalty");
     }
   }
 }

@@ -10,16 +10,18 @@
 //  - A kd-tree on the first `dims` coordinates (widest coordinate split at its median, leaves
 //    of at most leaf_size candidates); every node keeps the bounding box of its candidates
 //    there and the range of their norms beyond. Leaves store their members in blocks of 16
-//    lanes: the first `dims2` coordinates coordinate-major (one vector per coordinate), the
-//    others as one row per member, and the features themselves for queries with wild cards.
+//    lanes: the first `dims2` coordinates and the two trailing norms as 16-bit integers (the
+//    integer stages, scan_cluster), all coordinates as one float row per member, and the
+//    features as 16-bit integers for queries with wild cards.
 //
 // Search (the three rotations of the query together): depth-first descent, nearer child
 // first, skipping every node whose box bound exceeds what can still win; in a leaf, the
-// members are bounded with the first `dims` coordinates (stage 1) and `dims2` (stage 2),
-// the survivors' distances completed from their rows (the distance itself, up to float
-// rounding), and the ones that can still win evaluated with best_rotation / raw_distance,
-// the reference's own function on the reference's own feature rows, so that the chosen
-// distances are bit-identical. A member is dropped when its bound times its own penalty factor
+// members are bounded with the first `dims` coordinates (stage 1) and `dims2` (stage 2), in
+// exact integer arithmetic with a rounding allowance (scan_cluster: a member is ruled out
+// only when its float bound is), the survivors' distances completed from their rows (the
+// distance itself, up to float rounding), and the ones that can still win evaluated with
+// best_rotation / raw_distance, the reference's own function on the reference's own feature
+// rows, so that the chosen distances are bit-identical. A member is dropped when its bound times its own penalty factor
 // exceeds the best penalised distance found, a node when its bound times the table's smallest
 // factor does (factors only scale distances up). Every test is conservative: a bound b rules
 // out factor f only if sqrt(b) > sqrt(best / (f (1 - 1e-4))) + 1e-4, margins far above the
@@ -29,8 +31,8 @@
 // Queries with wild cards (boundary faces) use the masked distance |q - a|_w, for which the
 // principal-basis bounds do not hold; leaves are bounded with the triangle inequality,
 // |q - a|_w >= |q - mu|_w - |a - mu| for the leaf's full-space centroid mu (weights in
-// [0, 1]), visited in increasing bound, and their members measured in the original
-// coordinates.
+// [0, 1]), visited in increasing bound, and their members bounded in the original
+// coordinates (the entries of weight 1, in integers: scan_cluster_masked).
 #pragma once
 
 #include <atomic>
