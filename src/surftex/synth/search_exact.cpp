@@ -417,8 +417,7 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
       s1[(ph_ + 1) * kLanes] = quantise(r1[a]);
       s2[pm_ * kLanes] = static_cast<std::int32_t>(mm);
       s2[(pm_ + 1) * kLanes] = quantise(r2[a]);
-      #pragma omp atomic
-      valid_[b] |= static_cast<std::uint16_t>(1u << l);
+      valid_[b] |= static_cast<std::uint16_t>(1u << l);  // the block is this leaf's alone
       mu_dist_[lane] = static_cast<float>(std::sqrt(sm) * kUp);
       id_[lane] = a;
     }
