@@ -163,6 +163,8 @@ struct ExactSearch::Scratch {
   std::uint32_t qh[3] = {0, 0, 0}, qm[3] = {0, 0, 0};
   std::int32_t q1[3] = {0, 0, 0}, q2[3] = {0, 0, 0};
   std::vector<std::size_t> survivors;  // lanes left after stage 2
+  std::vector<std::int32_t> yq;        // the completion's rows (rp_ pairs of -2 x per rotation)
+  std::uint32_t yn[3] = {0, 0, 0};     // and their sums of squares
   std::vector<std::int32_t> mq, mw;     // masked queries: the integer rows and masks (scan_masked)
   int mask_n = 0;
   struct Entry {
@@ -355,7 +357,18 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   }
   qs_ = top > 0 ? top / kQuant : 1.0;
   // Padding lanes: id -1 (masked out of every stage).
-  rows_.assign(lanes * rs_, 0.f);
+  // The completion's rows: all coordinates as 16-bit integers, their own step such that
+  // D (2 kq)^2 < 2^32, two to a pair.
+  {
+    double all = 0;
+    for (const float x : pc) all = std::max(all, static_cast<double>(std::abs(x)));
+    rk_ = static_cast<int>(std::min(4095.0, std::floor(std::sqrt(4294967295.0 / D) / 2) - 1));
+    rq_ = all > 0 ? all / rk_ : 1.0;
+  }
+  rp_ = ((D + 1) / 2 + kLanes - 1) / kLanes * kLanes;
+  rowq_.assign(lanes * rp_, 0);
+  rn_.assign(lanes, 0);
+  headf_.assign(lanes * d1_, 0.f);
   // Features for masked queries as 16-bit integers (scan_cluster_masked): centred on the middle
   // of their range, at most fq_ steps either side, fq_ such that D (2 fq_)^2 < 2^32.
   {
@@ -400,7 +413,14 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
       murad = std::max(murad, std::sqrt(sm));
       const std::size_t lane = static_cast<std::size_t>(clusters_[c].first_block) * kLanes + i;
       const std::size_t b = lane / kLanes, l = lane % kLanes;
-      std::copy(pa, pa + D, &rows_[lane * rs_]);
+      std::copy(pa, pa + d1_, &headf_[lane * d1_]);
+      std::uint32_t rn = 0;
+      for (int j = 0; j < D; ++j) {
+        const std::int32_t x = quantise_row(pa[j]);
+        put_half(rowq_[lane * rp_ + j / 2], j % 2, x);
+        rn += static_cast<std::uint32_t>(x * x);
+      }
+      rn_[lane] = rn;
       for (int t = 0; t < D; ++t) put_half(featq_[(b * fp_ + t / 2) * kLanes + l], t % 2, quantise_feature(f[t]));
       res1_[lane] = r1[a];
       // The integer stages' record of the lane (see the header).
@@ -477,8 +497,9 @@ SearchCounters ExactSearch::counters() const {
 
 std::size_t ExactSearch::memory_bytes() const {
   const std::size_t floats =
-      rows_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
-  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + featq_.size() + id_.size()) + 2 * valid_.size() +
+      headf_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
+  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + featq_.size() + rowq_.size() + rn_.size() + id_.size()) +
+         2 * valid_.size() +
          sizeof(double) * (basis_.size() + mean_.size()) + sizeof(Cluster) * clusters_.size() +
          sizeof(Node) * nodes_.size();
 }
@@ -516,8 +537,8 @@ inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, S
   return K;
 }
 
-// The reference's own evaluation of lane `lane` (candidate id_[lane]) when its measured
-// distance `dist` (within rounding of the true one) times its factor can still win or tie.
+// The reference's own evaluation of lane `lane` (candidate id_[lane]) when `dist`, a lower
+// bound of its distance (a few integer steps below it), times its factor can still win or tie.
 inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, const Penalty& p, Scratch& s,
                                   Match& best) const {
   const std::int64_t a = id_[lane];
@@ -580,6 +601,16 @@ inline void dot_block(const std::int32_t* block, int n, const std::int32_t* quer
   for (int r = 0; r < 3; ++r) out[r] = _mm512_add_epi32(a[r], b[r]);
 }
 
+// The sum of the 16 lanes (wrapping).
+inline std::uint32_t sum_lanes(__m512i a) {
+  // (maskz extracts for both halves: GCC 12 warns about the cast, which it implements as one.)
+  const __m256i h = _mm256_add_epi32(_mm512_maskz_extracti64x4_epi64(0xFF, a, 0), _mm512_maskz_extracti64x4_epi64(0xFF, a, 1));
+  __m128i q = _mm_add_epi32(_mm256_castsi256_si128(h), _mm256_extracti128_si256(h, 1));
+  q = _mm_add_epi32(q, _mm_shuffle_epi32(q, 0x4E));
+  q = _mm_add_epi32(q, _mm_shuffle_epi32(q, 0xB1));
+  return static_cast<std::uint32_t>(_mm_cvtsi128_si32(q));
+}
+
 // Per lane min over r of e[r] + (norm - q[r])^2 (unsigned).
 inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t q[3]) {
   __m512i m = _mm512_set1_epi32(-1);
@@ -596,6 +627,10 @@ inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t
 std::int32_t ExactSearch::quantise_feature(double x) const {
   return static_cast<std::int32_t>(
       std::nearbyint(std::clamp((x - fmid_) / fs_, -static_cast<double>(fq_), static_cast<double>(fq_))));
+}
+
+std::int32_t ExactSearch::quantise_row(double x) const {
+  return static_cast<std::int32_t>(std::nearbyint(std::clamp(x / rq_, -static_cast<double>(rk_), static_cast<double>(rk_))));
 }
 
 std::int32_t ExactSearch::quantise(double x) const {
@@ -632,8 +667,8 @@ inline float ExactSearch::box_bound(const float* b, float res_lo, float res_hi, 
 // |u - v| / step + sqrt(n) and E = |U - V|^2, computed exactly as |U|^2 + |V|^2 - 2 U.V in
 // wrapping 32-bit arithmetic (E < 2^32: n2 (2 kQuant)^2 < 2^32 for dims2 <= 63), rules the member
 // out at float threshold t when sqrt(E) > sqrt(t) / step + sqrt(n) (integer_threshold). The
-// members left are completed in floats from their rows (the distance up to rounding) and
-// evaluated with the reference's function if they can still win.
+// members left are completed from their integer rows (all coordinates, the same bound with
+// n = dim) and evaluated with the reference's function if they can still win.
 void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   ++s.visits;
   const Cluster& cl = clusters_[c];
@@ -689,7 +724,7 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     keep = _mm512_mask_cmple_epu32_mask(keep, m2, per_lane ? _mm512_maskz_permutexvar_epi32(kAll, level, e2thr) : e2thr);
     for (unsigned bits = keep; bits; bits &= bits - 1) {
       const std::size_t lane = lb0 + static_cast<std::size_t>(__builtin_ctz(bits));
-      for (int k = 0; k < rs_; k += kLanes) __builtin_prefetch(&rows_[lane * rs_ + k]);
+      for (int k = 0; k < rp_; k += kLanes) __builtin_prefetch(&rowq_[lane * rp_ + k]);
       s.survivors.push_back(lane);
     }
   }
@@ -727,21 +762,29 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     }
 #endif
   s.lanes += s.survivors.size();
+  // The survivors' whole distances in integers from their rows (all D coordinates, exact
+  // sums), as lower bounds rq (sqrt(E) - sqrt(D))_+ like the stages'.
   float t = t1;
-  const float* y0 = s.y.data();
-  const float* y1 = y0 + rs_;
-  const float* y2 = y1 + rs_;
+  const double root_n = std::sqrt(static_cast<double>(dim_));
   for (const std::size_t lane : s.survivors) {
-    const float* row = &rows_[lane * rs_];
-    Lanes u0 = {}, u1 = {}, u2 = {};
-    for (int k = 0; k < rs_; k += kLanes) {
-      const Lanes x = load(row + k);
-      const Lanes e0 = load(y0 + k) - x, e1 = load(y1 + k) - x, e2 = load(y2 + k) - x;
-      u0 += e0 * e0;
-      u1 += e1 * e1;
-      u2 += e2 * e2;
+    const std::int32_t* row = &rowq_[lane * rp_];
+    std::uint32_t e[3];
+#if defined(__AVX512BW__)
+    __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+    for (int k = 0; k < rp_; k += kLanes) {
+      const __m512i u = _mm512_loadu_si512(row + k);
+      for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_loadu_si512(&s.yq[static_cast<std::size_t>(r) * rp_ + k]));
     }
-    const float dist = std::min(hsum(u0), std::min(hsum(u1), hsum(u2)));
+    for (int r = 0; r < 3; ++r) e[r] = rn_[lane] + s.yn[r] + sum_lanes(a[r]);
+#else
+    for (int r = 0; r < 3; ++r) {
+      e[r] = rn_[lane] + s.yn[r];
+      for (int k = 0; k < rp_; ++k)
+        for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
+    }
+#endif
+    const double root = std::max(0.0, std::sqrt(static_cast<double>(std::min({e[0], e[1], e[2]}))) - root_n);
+    const float dist = static_cast<float>(rq_ * rq_ * root * root * (1.0 - 1e-6));
     if (!(dist <= t)) continue;
     const double before = best.penalised;
     evaluate(lane, dist, q, p, s, best);
@@ -788,7 +831,7 @@ void ExactSearch::track_node(std::size_t i, const std::uint32_t* counts) const {
   for (std::size_t l = l0; l < l1; ++l) {
     if (id_[l] < 0 || lane_count_[l] != m) continue;
     for (int j = 0; j < d1_; ++j) {
-      const float x = rows_[l * rs_ + j];
+      const float x = headf_[l * d1_ + j];
       box[j] = std::min(box[j], x);
       box[hs_ + j] = std::max(box[hs_ + j], x);
     }
@@ -1171,6 +1214,7 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
     s.yh.assign(3 * static_cast<std::size_t>(hs_), 0.f);
     s.qa.assign(3 * static_cast<std::size_t>(ph_), 0);
     s.qb.assign(3 * static_cast<std::size_t>(pm_), 0);
+    s.yq.assign(3 * static_cast<std::size_t>(rp_), 0);
     s.tmp.resize(3 * static_cast<std::size_t>(D + pd_));
     double* ys = s.tmp.data() + 3 * static_cast<std::size_t>(D);
     for (int r = 0; r < 3; ++r)
@@ -1201,6 +1245,13 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
       }
       s.q1[r] = quantise(static_cast<float>(std::sqrt(t1)));
       s.q2[r] = quantise(static_cast<float>(std::sqrt(t2)));
+      // The completion's integer row: -2 x per coordinate, two to a pair, and |x|^2.
+      s.yn[r] = 0;
+      for (int j = 0; j < D; ++j) {
+        const std::int32_t x = quantise_row(s.y[static_cast<std::size_t>(r) * rs_ + j]);
+        put_half(s.yq[static_cast<std::size_t>(r) * rp_ + j / 2], j % 2, -2 * x);
+        s.yn[r] += static_cast<std::uint32_t>(x * x);
+      }
     }
     if (max_leaves > 0)
       limited = descend_limited(q, p, max_leaves, s, best);

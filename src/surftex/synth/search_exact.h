@@ -11,15 +11,16 @@
 //    of at most leaf_size candidates); every node keeps the bounding box of its candidates
 //    there and the range of their norms beyond. Leaves store their members in blocks of 16
 //    lanes: the first `dims2` coordinates and the two trailing norms as 16-bit integers (the
-//    integer stages, scan_cluster), all coordinates as one float row per member, and the
-//    features as 16-bit integers for queries with wild cards.
+//    integer stages, scan_cluster), all coordinates as one 16-bit row per member (the
+//    completion), and the features as 16-bit integers for queries with wild cards.
 //
 // Search (the three rotations of the query together): depth-first descent, nearer child
 // first, skipping every node whose box bound exceeds what can still win; in a leaf, the
 // members are bounded with the first `dims` coordinates (stage 1) and `dims2` (stage 2), in
 // exact integer arithmetic with a rounding allowance (scan_cluster: a member is ruled out
-// only when its float bound is), the survivors' distances completed from their rows (the
-// distance itself, up to float rounding), and the ones that can still win evaluated with
+// only when its float bound is), the survivors' distances completed from their rows (in
+// integers too: a lower bound within a few steps of the distance), and the ones that can
+// still win evaluated with
 // best_rotation / raw_distance, the reference's own function on the reference's own feature
 // rows, so that the chosen distances are bit-identical. A member is dropped when its bound times its own penalty factor
 // exceeds the best penalised distance found, a node when its bound times the table's smallest
@@ -112,6 +113,7 @@ class ExactSearch : public NeighbourSearch {
   void lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s, float* out) const;
   std::int32_t quantise(double x) const;
   std::int32_t quantise_feature(double x) const;
+  std::int32_t quantise_row(double x) const;
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
@@ -125,7 +127,7 @@ class ExactSearch : public NeighbourSearch {
   int d1_ = 0;   // tree and stage 1 coordinates
   int d2_ = 0;   // stage 2 coordinates
   int hs_ = 0;   // d1_ rounded up to 16
-  int rs_ = 0;   // floats per member row (dim_ rounded up to 16)
+  int rs_ = 0;   // floats per row of the query's coordinates (dim_ rounded up to 16)
   int ph_ = 0, pm_ = 0;  // pairs of 16-bit coordinates per block in stage 1 / the rest of stage 2
   double qs_ = 1;  // quantisation step of the stages' integer coordinates
   double explained_ = 0;
@@ -146,7 +148,11 @@ class ExactSearch : public NeighbourSearch {
   // as the low and high 16 bits, then the row of their sums of squares and the row of the
   // norms beyond d1_; st2_ the same for coordinates d1_ + 2 k (+ 1) < d2_ (pm_ pairs) and the
   // norms beyond d2_. valid_[b]: the block's lanes holding a candidate, one bit each.
-  std::vector<float> rows_, res1_;
+  std::vector<float> headf_, res1_;  // headf_[lane * d1_ + j]: the first coordinates (track_counts)
+  std::vector<std::int32_t> rowq_;  // rowq_[lane * rp_ + k]: coordinates 2 k, 2 k + 1 (quantise_row)
+  std::vector<std::uint32_t> rn_;   // their sums of squares
+  int rp_ = 0, rk_ = 0;             // pairs per row (padded to 16); largest integer magnitude
+  double rq_ = 1;                   // the rows' step
   std::vector<std::int32_t> featq_;
   int fp_ = 0, fq_ = 0;            // feature pairs per lane; their largest integer magnitude
   double fmid_ = 0, fs_ = 1;       // features' middle and step
