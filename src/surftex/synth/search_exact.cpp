@@ -29,6 +29,12 @@ inline void put_half(std::int32_t& pair, int i, std::int32_t x) {
 inline std::int32_t half(std::int32_t pair, int i) {
   return static_cast<std::int16_t>(static_cast<std::uint32_t>(pair) >> (16 * i));
 }
+
+// A candidate's row in the threshold tables: count - c_min clamped to [0, K - 1] (a count
+// below c_min, read from a stale copy, gets the smallest factor: conservative).
+inline std::uint32_t count_level(std::uint32_t count, std::uint32_t c_min, int K) {
+  return std::min<std::uint32_t>(count > c_min ? count - c_min : 0, static_cast<std::uint32_t>(K - 1));
+}
 // Safety margins of every pruning test (see the header): a bound b prunes a candidate of
 // factor f only if sqrt(b) > sqrt(best / (f (1 - kRel))) + kAbs.
 constexpr double kRel = 1e-4;
@@ -178,15 +184,15 @@ struct ExactSearch::Scratch {
   std::vector<float> lb, dm;  // leaf bounds; masked distances to the leaf centroids (3 x leaves)
   std::vector<double> tmp;
   static constexpr std::size_t kThr = 8;
-  float thr[kThr] = {};  // lane_thresholds' table, for best penalised distance thr_best
-  alignas(64) float thr16[16] = {};  // the same, padded to 16 with its last entry
-  alignas(64) std::uint32_t e1thr16[16] = {}, e2thr16[16] = {};  // the same for the integer stages
+  float thr[kThr] = {};  // threshold by count_level, for best penalised distance thr_best
+  // The same for the integer stages, padded to 16 with the last entry (a vector to permute).
+  alignas(64) std::uint32_t e1thr16[16] = {}, e2thr16[16] = {};
   double thr_best = std::numeric_limits<double>::quiet_NaN();
   const std::vector<double>* thr_table = nullptr;
   double slack = 1;   // bounds are compared with slack * best (1: exact)
   double fmin = 1;    // smallest factor any candidate can have
   bool prune = true;  // false when the penalty table or the weights do not allow pruning
-  bool lane_counts = false;  // lane_thresholds may read lane_count_ (a tracked descent)
+  bool lane_counts = false;  // levels may be read from lane_count_ (a tracked descent)
   std::uint64_t exact = 0, visits = 0, lanes = 0;
 };
 
@@ -515,7 +521,10 @@ inline std::uint32_t integer_threshold(float t, double step, int n) {
 }
 }  // namespace
 
-// Refreshes s.thr (threshold by count - c_min, see lane_thresholds) for `best` when it changed;
+// Refreshes s.thr (threshold by count_level) for `best` when it changed: threshold(best,
+// factor of the level); the last entry stands for every larger difference with the smallest
+// of the remaining factors (no larger than a candidate's own, so the threshold is no smaller:
+// conservative);
 // returns its size.
 inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const {
   const std::vector<double>& table = *p.factor_sq;
@@ -528,9 +537,8 @@ inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, S
     s.thr[d] = threshold_f(s.slack * best.penalised, f);
   }
   for (int d = 0; d < kLanes; ++d) {
-    s.thr16[d] = s.thr[d < K ? d : K - 1];
-    s.e1thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d1_ + 1) : s.e1thr16[K - 1];
-    s.e2thr16[d] = d < K ? integer_threshold(s.thr16[d], qs_, d2_ + 1) : s.e2thr16[K - 1];
+    s.e1thr16[d] = d < K ? integer_threshold(s.thr[d], qs_, d1_ + 1) : s.e1thr16[K - 1];
+    s.e2thr16[d] = d < K ? integer_threshold(s.thr[d], qs_, d2_ + 1) : s.e2thr16[K - 1];
   }
   s.thr_best = best.penalised;
   s.thr_table = &table;
@@ -546,12 +554,11 @@ inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, 
   const double f = p.factor(static_cast<std::size_t>(a));
   if (s.prune) {
     // The threshold of the lane's count from the table (no smaller than its own: see
-    // lane_thresholds), without counts the one of factor 1.
+    // ensure_thresholds), without counts the one of factor 1.
     float t;
     if (p.counts) {
       const int K = ensure_thresholds(p, best, s);
-      const std::uint32_t c = p.counts[a];
-      t = s.thr[std::min<std::uint32_t>(c > p.c_min ? c - p.c_min : 0, K - 1)];
+      t = s.thr[count_level(p.counts[a], p.c_min, K)];
     } else {
       t = threshold_f(s.slack * best.penalised, f);
     }
@@ -609,6 +616,17 @@ inline std::uint32_t sum_lanes(__m512i a) {
   q = _mm_add_epi32(q, _mm_shuffle_epi32(q, 0x4E));
   q = _mm_add_epi32(q, _mm_shuffle_epi32(q, 0xB1));
   return static_cast<std::uint32_t>(_mm_cvtsi128_si32(q));
+}
+
+// count_level of 16 lanes: the counts from `copy` (the tracked lane-ordered copy) when given,
+// else gathered from `counts` by the candidate ids; lanes outside `valid` get 0.
+inline __m512i count_levels(const std::uint32_t* copy, const std::int32_t* ids, const std::uint32_t* counts,
+                            __mmask16 valid, std::uint32_t c_min, int K) {
+  const __m512i cnt = copy ? _mm512_loadu_si512(copy)
+                           : _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid, _mm512_loadu_si512(ids), counts, 4);
+  const __m512i diff = _mm512_maskz_max_epi32(kAll, _mm512_sub_epi32(cnt, _mm512_set1_epi32(static_cast<int>(c_min))),
+                                              _mm512_setzero_si512());
+  return _mm512_maskz_min_epu32(kAll, diff, _mm512_set1_epi32(K - 1));
 }
 
 // Per lane min over r of e[r] + (norm - q[r])^2 (unsigned).
@@ -705,12 +723,7 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
       // gather); a copy older than the current counts holds lower ones, so count - c_min (at
       // least 0) is no larger, the factor no larger (the table is sorted when tracked) and the
       // threshold no smaller: conservative.
-      const __m512i cnt = s.lane_counts ? _mm512_loadu_si512(&lane_count_[lb0])
-                                        : _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid,
-                                                                      _mm512_loadu_si512(&id_[lb0]), p.counts, 4);
-      const __m512i diff = _mm512_maskz_max_epi32(
-          kAll, _mm512_sub_epi32(cnt, _mm512_set1_epi32(static_cast<int>(p.c_min))), _mm512_setzero_si512());
-      level = _mm512_maskz_min_epu32(kAll, diff, _mm512_set1_epi32(K - 1));
+      level = count_levels(s.lane_counts ? &lane_count_[lb0] : nullptr, &id_[lb0], p.counts, valid, p.c_min, K);
       keep = _mm512_mask_cmple_epu32_mask(keep, m1, _mm512_maskz_permutexvar_epi32(kAll, level, e1thr));
       if (!keep) continue;
     }
@@ -736,8 +749,7 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
       if (id_[lane] < 0) continue;
       std::uint32_t thr1 = e1all, thr2 = e2all;
       if (per_lane) {
-        const std::uint32_t cnt = s.lane_counts ? lane_count_[lane] : p.counts[id_[lane]];
-        const std::uint32_t d = std::min<std::uint32_t>(cnt > p.c_min ? cnt - p.c_min : 0, K - 1);
+        const std::uint32_t d = count_level(s.lane_counts ? lane_count_[lane] : p.counts[id_[lane]], p.c_min, K);
         thr1 = s.e1thr16[d];
         thr2 = s.e2thr16[d];
       }
@@ -887,42 +899,20 @@ void ExactSearch::track_counts(const std::uint32_t* counts) const {
   tracked_ = counts;
 }
 
-// Per-lane thresholds of block lanes [lane0, lane0 + 16): threshold(best, factor of the
-// lane's candidate), from a small table by count - c_min refreshed when `best` changes; the
-// last entry stands for every larger difference with the smallest of the remaining factors
-// (a factor no larger than the lane's own, so the threshold is no smaller: conservative).
-void ExactSearch::lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s,
-                                  float* out) const {
-  const int K = ensure_thresholds(p, best, s);
-  const std::int32_t* ids = &id_[lane0];
-#if defined(__AVX512F__)
-  // The same, 16 lanes at once: gather the counts, clamp count - c_min to K - 1, permute the
-  // table (padding lanes: -inf).
-  static_assert(Scratch::kThr <= kLanes);
-  const __m512i id = _mm512_loadu_si512(ids);
-  const __mmask16 valid = _mm512_cmpge_epi32_mask(id, _mm512_setzero_si512());
-  // Tracked descents read the counts from their lane-ordered copy (one load instead of a
-  // gather); a copy older than the current counts holds lower ones, so count - c_min (at
-  // least 0) is no larger, the factor no larger (the table is sorted when tracked) and the
-  // threshold no smaller: conservative.
-  const __m512i cnt = s.lane_counts ? _mm512_loadu_si512(&lane_count_[lane0])
-                                    : _mm512_mask_i32gather_epi32(_mm512_setzero_si512(), valid, id, p.counts, 4);
-  // (maskz forms: GCC 12 warns about the undefined source of the plain ones.)
-  const __mmask16 all = static_cast<__mmask16>(0xFFFF);
-  const __m512i diff = _mm512_maskz_max_epi32(all, _mm512_sub_epi32(cnt, _mm512_set1_epi32(static_cast<int>(p.c_min))),
-                                               _mm512_setzero_si512());
-  const __m512i d = _mm512_maskz_min_epu32(all, diff, _mm512_set1_epi32(K - 1));
-  const __m512 t = _mm512_maskz_permutexvar_ps(all, d, _mm512_load_ps(s.thr16));
-  _mm512_storeu_ps(out, _mm512_mask_blend_ps(valid, _mm512_set1_ps(-kInf), t));
+// count_level of the candidates of block b's lanes (0 for padding lanes), counted as the
+// tracked copy has them in a tracked descent (s.lane_counts; a copy older than the current
+// counts holds lower ones, so the level is no larger, the factor no larger (the table is sorted
+// when tracked) and the threshold no smaller: conservative).
+void ExactSearch::lane_levels(std::int32_t b, const Penalty& p, const Scratch& s, int K, std::int32_t* level) const {
+  const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
+#if defined(__AVX512BW__)
+  _mm512_storeu_si512(level, count_levels(s.lane_counts ? &lane_count_[lb0] : nullptr, &id_[lb0], p.counts, valid_[b],
+                                          p.c_min, K));
 #else
-  for (int l = 0; l < kLanes; ++l) {
-    if (ids[l] < 0) {
-      out[l] = -kInf;
-      continue;
-    }
-    const std::uint32_t d = p.counts[ids[l]] - p.c_min;
-    out[l] = s.thr[d < static_cast<std::uint32_t>(K - 1) ? d : K - 1];
-  }
+  for (int l = 0; l < kLanes; ++l)
+    level[l] = id_[lb0 + l] < 0 ? 0
+                                : static_cast<std::int32_t>(count_level(
+                                      s.lane_counts ? lane_count_[lb0 + l] : p.counts[id_[lb0 + l]], p.c_min, K));
 #endif
 }
 
@@ -967,8 +957,7 @@ void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& b
     const int K = ensure_thresholds(p, best, s);
     // Differences to c_min, which may have risen past a stale m (0: the smallest factor).
     const std::uint32_t m = node_min_[e.node];
-    const std::uint32_t d0 = m > p.c_min ? m - p.c_min : 0, d1 = m + 1 > p.c_min ? m + 1 - p.c_min : 0;
-    return e.low <= s.thr[std::min<std::uint32_t>(d0, K - 1)] || e.all <= s.thr[std::min<std::uint32_t>(d1, K - 1)];
+    return e.low <= s.thr[count_level(m, p.c_min, K)] || e.all <= s.thr[count_level(m + 1, p.c_min, K)];
   };
   while (!stack.empty()) {
     const Scratch::Entry e = stack.back();
@@ -1056,22 +1045,17 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
   const float t1 = s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf;
   // Integer thresholds by level (refreshed per leaf: a better best found in between only
   // leaves them too large, which is conservative).
-  std::uint32_t ethr[kLanes];
-  for (int d = 0; d < kLanes; ++d)
-    ethr[d] = integer_threshold(per_lane ? s.thr16[d] : t1, fs_, s.mask_n);
+  std::uint32_t ethr[Scratch::kThr];
+  for (int d = 0; d < K; ++d) ethr[d] = integer_threshold(per_lane ? s.thr[d] : t1, fs_, s.mask_n);
   const Cluster& cl = clusters_[c];
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
     Lanes tl;
     std::int32_t level[kLanes] = {};
     if (per_lane) {
-      for (int l = 0; l < kLanes; ++l) {
-        if (id_[lb0 + l] < 0) continue;
-        const std::uint32_t cnt = s.lane_counts ? lane_count_[lb0 + l] : p.counts[id_[lb0 + l]];
-        level[l] = static_cast<std::int32_t>(std::min<std::uint32_t>(cnt > p.c_min ? cnt - p.c_min : 0, K - 1));
-      }
+      lane_levels(b, p, s, K, level);
       alignas(64) float th[kLanes];
-      for (int l = 0; l < kLanes; ++l) th[l] = id_[lb0 + l] < 0 ? -kInf : s.thr16[level[l]];
+      for (int l = 0; l < kLanes; ++l) th[l] = id_[lb0 + l] < 0 ? -kInf : s.thr[level[l]];
       tl = load(th);
     } else {
       tl = Lanes{} + t1;

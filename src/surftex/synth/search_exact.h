@@ -110,7 +110,7 @@ class ExactSearch : public NeighbourSearch {
   void track_node(std::size_t i, const std::uint32_t* counts) const;
   double min_factor(int c, const Penalty& p, double floor) const;
   int ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const;
-  void lane_thresholds(std::size_t lane0, const Penalty& p, const Match& best, Scratch& s, float* out) const;
+  void lane_levels(std::int32_t b, const Penalty& p, const Scratch& s, int K, std::int32_t* level) const;
   std::int32_t quantise(double x) const;
   std::int32_t quantise_feature(double x) const;
   std::int32_t quantise_row(double x) const;
