@@ -240,6 +240,45 @@ TEST(ExactSearch, TrackedCountsGiveTheSameMatches) {
   }
 }
 
+TEST(ExactSearch, CountRaisedGivesTheSameMatches) {
+  const OneThread one;
+  // As in run_matching_pass: tracked once, told of every rise (the match's and random ones,
+  // and whole count levels so that c_min rises and leaves' minima empty).
+  for (int level : {0, 2}) {
+    const CandidateSet& C = small_exemplar(3).candidates(level);
+    ExactSearchOptions o;
+    o.leaf_size = 8;
+    const ExactSearch exact(C, o);
+    const BruteForceSearch brute(C);
+    UsageCounter usage(C.size(), penalty_table(2.0));
+    exact.track_counts(usage.counts().data());
+    const auto add = [&](std::size_t c) {
+      usage.add(c);
+      exact.count_raised(c);
+    };
+    Rng rng(23);
+    for (int i = 0; i < 700; ++i) {
+      std::vector<float> v(C.dim);
+      const float* a = C.feature(rng.below(C.size()));
+      const float* b = C.feature(rng.below(C.size()));
+      for (int t = 0; t < C.dim; ++t) v[t] = 0.5f * (a[t] + b[t]);
+      const Query q = make_query(v, C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
+      const Match m = exact.find(q, usage.penalty());
+      expect_same(m, brute.find(q, usage.penalty()), "query " + std::to_string(i));
+      add(static_cast<std::size_t>(m.candidate));
+      for (int k = 0; k < 3; ++k) add(rng.below(C.size()));
+      if (i % 150 == 1) {
+        const std::uint32_t low = usage.c_min();
+        for (std::size_t c = 0; c < C.size(); ++c)
+          if (usage.counts()[c] == low) add(c);
+      }
+    }
+    EXPECT_GT(usage.c_min(), 0u);
+    exact.track_counts(nullptr);
+    exact.count_raised(0);  // not tracking: nothing to do
+  }
+}
+
 TEST(ExactSearch, TiesGoToTheLowestIndex) {
   const OneThread one;
   // Every candidate twice (rows i and i + n equal): the reference picks the lower copy, and

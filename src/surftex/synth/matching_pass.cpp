@@ -11,16 +11,18 @@ namespace surftex {
 namespace {
 
 // The exact search can bound subtrees by their smallest count when told the counts only rise
-// (ExactSearch::track_counts), which holds during a pass; refreshed every `kTrackEvery` faces.
-constexpr std::int64_t kTrackEvery = 256;
-
+// (ExactSearch::track_counts), which holds during a pass: tracked from the start of the pass,
+// told of every rise (count_raised) as it is committed.
 struct Tracking {
   const ExactSearch* exact;
-  explicit Tracking(const NeighbourSearch& s) : exact(dynamic_cast<const ExactSearch*>(&s)) {
+  Tracking(const NeighbourSearch& s, const UsageCounter& u) : exact(dynamic_cast<const ExactSearch*>(&s)) {
     if (const auto* a = dynamic_cast<const ApproxSearch*>(&s)) exact = &a->index();
-  }
-  void refresh(const UsageCounter& u) const {
     if (exact) exact->track_counts(u.counts().data());
+  }
+  // Adds a choice to the counts and tells the search.
+  void add(UsageCounter& u, std::int64_t candidate) const {
+    u.add(static_cast<std::size_t>(candidate));
+    if (exact) exact->count_raised(static_cast<std::size_t>(candidate));
   }
   ~Tracking() {
     if (exact) exact->track_counts(nullptr);
@@ -30,14 +32,13 @@ struct Tracking {
 void run_sequential(const MatchingPass& pass, const std::vector<std::int32_t>& order, std::int64_t from,
                     const NeighbourSearch& search, UsageCounter& usage) {
   Query q;
-  const Tracking tracking(search);
+  const Tracking tracking(search, usage);
   const std::int64_t n = static_cast<std::int64_t>(order.size());
   for (std::int64_t i = from; i < n; ++i) {
-    if ((i - from) % kTrackEvery == 0) tracking.refresh(usage);
     const Index f = order[i];
     pass.build_query(f, q);
     const Match m = search.find(q, usage.penalty());
-    usage.add(static_cast<std::size_t>(m.candidate));
+    tracking.add(usage, m.candidate);
     pass.commit(f, m);
     if (pass.progress && (i + 1) % pass.progress_every == 0) pass.progress(i + 1);
   }
@@ -98,10 +99,9 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   std::vector<std::pair<float, std::int32_t>> key(static_cast<std::size_t>(B));
   Query q;
   const int size = pass.reads->size;
-  const Tracking tracking(search);
+  const Tracking tracking(search, usage);
   for (std::int64_t s = 0, batch = 0; s < n; s += B, ++batch) {
     const std::int64_t e = std::min(n, s + B);
-    tracking.refresh(usage);
     const Penalty p0 = usage.penalty();
     const std::uint32_t c_min0 = usage.c_min();
     const std::int64_t nb = e - s;
@@ -136,7 +136,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
         m = search.find(q, usage.penalty());
         ++local.researched;
       }
-      usage.add(static_cast<std::size_t>(m.candidate));
+      tracking.add(usage, m.candidate);
       cand_batch[static_cast<std::size_t>(m.candidate)] = batch;
       face_batch[f] = batch;
       pass.commit(f, m);

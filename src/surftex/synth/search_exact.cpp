@@ -449,6 +449,21 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
     }
     mu_rad_[c] = static_cast<float>(murad * kUp);
   }
+  // For count_raised: each candidate's lane, each block's leaf node, each node's parent.
+  lane_of_.assign(n_, -1);
+  for (std::size_t l = 0; l < lanes; ++l)
+    if (id_[l] >= 0) lane_of_[static_cast<std::size_t>(id_[l])] = static_cast<std::int32_t>(l);
+  parent_.assign(nodes_.size(), -1);
+  block_node_.assign(static_cast<std::size_t>(blocks), -1);
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    const Node& nd = nodes_[i];
+    if (nd.leaf < 0) {
+      parent_[i + 1] = parent_[static_cast<std::size_t>(nd.second)] = static_cast<std::int32_t>(i);
+      continue;
+    }
+    const Cluster& cl = clusters_[nd.leaf];
+    std::fill_n(block_node_.begin() + cl.first_block, cl.num_blocks, static_cast<std::int32_t>(i));
+  }
   // Node boxes padded to whole vectors (padding: (-inf, inf), which bounds nothing).
   std::vector<float> padded(nodes_.size() * 2 * hs_);
   for (std::size_t n = 0; n < nodes_.size(); ++n)
@@ -840,8 +855,10 @@ void ExactSearch::track_node(std::size_t i, const std::uint32_t* counts) const {
   for (std::size_t l = l0; l < l1; ++l)
     if (id_[l] >= 0) m = std::min(m, lane_count_[l] = counts[id_[l]]);
   node_min_[i] = m;
+  std::uint32_t low = 0;
   for (std::size_t l = l0; l < l1; ++l) {
     if (id_[l] < 0 || lane_count_[l] != m) continue;
+    ++low;
     for (int j = 0; j < d1_; ++j) {
       const float x = headf_[l * d1_ + j];
       box[j] = std::min(box[j], x);
@@ -860,6 +877,7 @@ void ExactSearch::track_node(std::size_t i, const std::uint32_t* counts) const {
   }
   rlo *= 1.f - 1e-6f;
   rhi *= 1.f + 1e-6f;
+  low_n_[i] = low_n0_[i] = low;
 }
 
 void ExactSearch::track_counts(const std::uint32_t* counts) const {
@@ -875,6 +893,8 @@ void ExactSearch::track_counts(const std::uint32_t* counts) const {
     lane_count_.assign(id_.size(), 0);  // padding lanes keep 0
     low_box_.resize(nn * w);
     low_res_.resize(nn * 2);
+    low_n_.assign(nn, 0);
+    low_n0_.assign(nn, 0);
     for (std::size_t i = nn; i-- > 0;) track_node(i, counts);  // children follow their parent
     tracked_ = counts;
     return;
@@ -897,6 +917,24 @@ void ExactSearch::track_counts(const std::uint32_t* counts) const {
     node_dirty_[i] = 1;
   }
   tracked_ = counts;
+}
+
+void ExactSearch::count_raised(std::size_t candidate) const {
+  if (!tracked_ || candidate >= n_) return;
+  const std::size_t lane = static_cast<std::size_t>(lane_of_[candidate]);
+  const std::uint32_t before = lane_count_[lane];
+  lane_count_[lane] = tracked_[candidate];
+  // Left alone, the state stays valid: the leaf's minimum is still a lower bound of its
+  // members' counts, and its low box still holds every member at that minimum (a subset of
+  // those it was computed from). Recomputed (with the nodes above, whose state is a function
+  // of their children's) when the set of those members has halved or emptied, which tightens
+  // it: a few thousand times a pass instead of once per batch and changed leaf.
+  const std::size_t node = static_cast<std::size_t>(block_node_[lane / kLanes]);
+  if (before != node_min_[node] || tracked_[candidate] == before) return;
+  if (--low_n_[node] > low_n0_[node] / 2) return;
+  track_node(node, tracked_);
+  for (std::int32_t a = parent_[node]; a >= 0; a = parent_[static_cast<std::size_t>(a)])
+    track_node(static_cast<std::size_t>(a), tracked_);
 }
 
 // count_level of the candidates of block b's lanes (0 for padding lanes), counted as the

@@ -84,6 +84,13 @@ class ExactSearch : public NeighbourSearch {
   /// A call with the array of the previous call updates only what the changed counts touch.
   void track_counts(const std::uint32_t* counts) const;
 
+  /// Tells a tracking search that the count of `candidate` in the tracked array rose (call it
+  /// after every rise, with no search running; without tracking it does nothing). Keeps the
+  /// tracked state valid in a few operations: the member leaves its leaf's set of least-used
+  /// candidates, whose box is recomputed (with the nodes above) only when half of that set
+  /// has left since the last recomputation or it is empty. Results do not change.
+  void count_raised(std::size_t candidate) const;
+
   std::size_t num_candidates() const { return n_; }
   const CandidateSet& candidates() const { return *c_; }
   int num_leaves() const { return static_cast<int>(clusters_.size()); }
@@ -167,6 +174,10 @@ class ExactSearch : public NeighbourSearch {
   mutable std::vector<std::uint32_t> lane_count_;  // per lane: the count when last tracked
   mutable std::vector<float> low_box_, low_res_;
   mutable std::vector<char> node_dirty_;
+  // count_raised: per leaf node, the members with the minimum count now and at the last
+  // recomputation; per candidate its lane, per block its leaf's node, per node its parent.
+  mutable std::vector<std::uint32_t> low_n_, low_n0_;
+  std::vector<std::int32_t> lane_of_, block_node_, parent_;
   mutable const std::uint32_t* tracked_ = nullptr;
 
   mutable std::atomic<std::uint64_t> n_queries_{0}, n_masked_{0}, n_clusters_{0}, n_lanes_{0}, n_exact_{0},
