@@ -173,6 +173,38 @@ TEST(ExactSearch, MatchesBruteOnEveryQuery) {
   }
 }
 
+TEST(ExactSearch, MatchesBruteWithAnyWeights) {
+  const OneThread one;
+  // Weights the synthesis never makes: single features of a group missing, fractional
+  // weights, most of the neighbourhood missing, all of it. The masked bounds keep the groups
+  // whose three features have weight 1 and must stay lower bounds whatever the rest is.
+  for (int level : {0, 2}) {
+    const CandidateSet& C = small_exemplar(3).candidates(level);
+    ExactSearchOptions o;
+    o.leaf_size = 8;
+    const ExactSearch exact(C, o);
+    const BruteForceSearch brute(C);
+    Rng rng(59);
+    std::vector<std::uint32_t> counts(C.size());
+    for (auto& c : counts) c = static_cast<std::uint32_t>(rng.below(3));
+    const Penalty p{counts.data(), 0, &table_two()};
+    for (int i = 0; i < 200; ++i) {
+      const float* a = C.feature(rng.below(C.size()));
+      Query q = make_query(std::vector<float>(a, a + C.dim), C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
+      for (float& v : q.rotated) v += static_cast<float>(8.0 * rng.uniform() - 4.0);
+      const double missing = i % 4 == 0 ? 0.1 : i % 4 == 1 ? 0.5 : i % 4 == 2 ? 0.9 : 1.0;
+      for (float& w : q.weight) {
+        const double u = rng.uniform();
+        w = u < missing ? 0.f : u < missing + 0.05 ? 0.5f : 1.f;
+      }
+      q.has_wildcards = true;
+      const std::string what = "query " + std::to_string(i) + " level " + std::to_string(level);
+      expect_same(exact.find(q, p), brute.find(q, p), what);
+      expect_same(exact.find(q, Penalty{}), brute.find(q, Penalty{}), what + " no penalty");
+    }
+  }
+}
+
 TEST(ExactSearch, MatchesBruteWithCoarseStepsAndClampedQueries) {
   const OneThread one;
   // A few outliers 40 times further out set the integer stages' step, so that the other

@@ -1,6 +1,7 @@
 #include "surftex/synth/matching_pass.h"
 
 #include <algorithm>
+#include <limits>
 #include <omp.h>
 
 #include "surftex/synth/search_approx.h"
@@ -48,8 +49,10 @@ void run_sequential(const MatchingPass& pass, const std::vector<std::int32_t>& o
 
 std::int64_t speculative_batch_size(std::int64_t faces) {
   // About 36 * B / (2 * faces) of a batch conflicts with an earlier face of the same batch
-  // (1.8% at faces / 1024); small levels still get batches big enough to share out.
-  return std::clamp<std::int64_t>(faces / 1024, 32, 512);
+  // (0.9% at faces / 2048); small levels still get batches big enough to share out. Measured
+  // on the 200k planar target (faces searched again at commit time, serially: 4.6% at / 1024,
+  // 2.4% at / 2048, 1.2% at / 4096, where the batches' ends start to cost as much).
+  return std::clamp<std::int64_t>(faces / 2048, 32, 512);
 }
 
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
@@ -111,13 +114,15 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
       pass.build_query(order[s + i], qi);
       float sum = 0;
       for (int t = 0; t < qi.dim; ++t) sum += qi.rotated[t];
-      key[static_cast<std::size_t>(i)] = {sum, static_cast<std::int32_t>(i)};
+      key[static_cast<std::size_t>(i)] = {qi.has_wildcards ? -std::numeric_limits<float>::infinity() : sum,
+                                          static_cast<std::int32_t>(i)};
     }
-    // Similar queries (by their mean value, roughly the first principal coordinate) one after
-    // the other on a thread read much of the same index data: a cache effect only, the
-    // results do not depend on the order.
+    // The queries with wild cards first (several times the work of the others: taken last,
+    // one of them kept the other thread waiting), then similar queries (by their mean value,
+    // roughly the first principal coordinate) one after the other, which read much of the same
+    // index data; handed out one at a time. Only speed depends on this order, not results.
     std::sort(key.begin(), key.begin() + nb);
-    #pragma omp parallel for schedule(guided)
+    #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t j = 0; j < nb; ++j) {
       const std::size_t i = static_cast<std::size_t>(key[static_cast<std::size_t>(j)].second);
       found[i] = search.find(queries[i], p0);

@@ -171,8 +171,17 @@ struct ExactSearch::Scratch {
   std::vector<std::size_t> survivors;  // lanes left after stage 2
   std::vector<std::int32_t> yq;        // the completion's rows (rp_ pairs of -2 x per rotation)
   std::uint32_t yn[3] = {0, 0, 0};     // and their sums of squares
-  std::vector<std::int32_t> mq, mw;     // masked queries: the integer rows and masks (scan_masked)
-  int mask_n = 0;
+  double norm[3] = {0, 0, 0};           // |x_r - mean| of the rows (prepare_rows)
+  // Masked queries (scan_masked): gm[r * gp_ + k] the groups 2 k, 2 k + 1 missing from rotation
+  // r's filled row (1 in their 16-bit half); delta[r] the rows' rounding allowance; the lanes
+  // left after stage 2 with their groups' deviations per rotation.
+  std::vector<std::int32_t> gm;
+  float delta[3] = {0, 0, 0};
+  struct MaskedLane {
+    std::size_t lane;
+    float dev[3];
+  };
+  std::vector<MaskedLane> msurv;
   struct Entry {
     float all;    // bound of every candidate below the node
     float low;    // bound of those with the tracked minimum count (tracked descents only)
@@ -375,20 +384,28 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
   rowq_.assign(lanes * rp_, 0);
   rn_.assign(lanes, 0);
   headf_.assign(lanes * d1_, 0.f);
-  // Features for masked queries as 16-bit integers (scan_cluster_masked): centred on the middle
-  // of their range, at most fq_ steps either side, fq_ such that D (2 fq_)^2 < 2^32.
+  // For masked queries (scan_cluster_masked): per member and group of three consecutive
+  // features (a face's colour), the squared deviation from the mean, rounded up to gs_ steps
+  // (at most 32000 of them), two groups to a pair.
+  ng_ = (D + 2) / 3;
+  gp_ = (ng_ + 1) / 2;
   {
-    float lo = kInf, hi = -kInf;
-    for (const float x : C.features) {
-      lo = std::min(lo, x);
-      hi = std::max(hi, x);
+    double gmax = 0, umax = 0;
+    for (std::int64_t c = 0; c < N; ++c) {
+      const float* f = C.feature(c);
+      double u = 0;
+      for (int g = 0; g < ng_; ++g) {
+        double e = 0;
+        for (int t = 3 * g; t < std::min(D, 3 * g + 3); ++t) e += (f[t] - mean_[t]) * (f[t] - mean_[t]);
+        gmax = std::max(gmax, e);
+        u += e;
+      }
+      umax = std::max(umax, u);
     }
-    fq_ = static_cast<int>(std::min(2047.0, std::floor(std::sqrt(4294967295.0 / D) / 2) - 1));
-    fmid_ = 0.5 * (static_cast<double>(lo) + hi);
-    fs_ = hi > lo ? 0.5 * (static_cast<double>(hi) - lo) / fq_ : 1.0;
+    gs_ = gmax > 0 ? gmax / 32000 : 1.0;
+    umax_ = std::sqrt(umax);
   }
-  fp_ = (D + 1) / 2;
-  featq_.assign(static_cast<std::size_t>(blocks) * fp_ * kLanes, 0);
+  gdev_.assign(static_cast<std::size_t>(blocks) * gp_ * kLanes, 0);
   res1_.assign(lanes, 0.f);
   st1_.assign(static_cast<std::size_t>(blocks) * (ph_ + 2) * kLanes, 0);
   st2_.assign(static_cast<std::size_t>(blocks) * (pm_ + 2) * kLanes, 0);
@@ -427,7 +444,11 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
         rn += static_cast<std::uint32_t>(x * x);
       }
       rn_[lane] = rn;
-      for (int t = 0; t < D; ++t) put_half(featq_[(b * fp_ + t / 2) * kLanes + l], t % 2, quantise_feature(f[t]));
+      for (int g = 0; g < ng_; ++g) {
+        double e = 0;
+        for (int t = 3 * g; t < std::min(D, 3 * g + 3); ++t) e += (f[t] - mean_[t]) * (f[t] - mean_[t]);
+        put_half(gdev_[(b * gp_ + g / 2) * kLanes + l], g % 2, static_cast<std::int32_t>(std::min(32767.0, std::ceil(e / gs_))));
+      }
       res1_[lane] = r1[a];
       // The integer stages' record of the lane (see the header).
       std::int32_t* s1 = &st1_[b * (ph_ + 2) * kLanes + l];
@@ -519,7 +540,7 @@ SearchCounters ExactSearch::counters() const {
 std::size_t ExactSearch::memory_bytes() const {
   const std::size_t floats =
       headf_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
-  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + featq_.size() + rowq_.size() + rn_.size() + id_.size()) +
+  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + gdev_.size() + rowq_.size() + rn_.size() + id_.size()) +
          2 * valid_.size() +
          sizeof(double) * (basis_.size() + mean_.size()) + sizeof(Cluster) * clusters_.size() +
          sizeof(Node) * nodes_.size();
@@ -656,11 +677,6 @@ inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t
 #endif
 
 }  // namespace
-
-std::int32_t ExactSearch::quantise_feature(double x) const {
-  return static_cast<std::int32_t>(
-      std::nearbyint(std::clamp((x - fmid_) / fs_, -static_cast<double>(fq_), static_cast<double>(fq_))));
-}
 
 std::int32_t ExactSearch::quantise_row(double x) const {
   return static_cast<std::int32_t>(std::nearbyint(std::clamp(x / rq_, -static_cast<double>(rk_), static_cast<double>(rk_))));
@@ -973,6 +989,17 @@ inline void ExactSearch::prefetch_leaf(int c) const {
   for (std::size_t i = 0; i < lines; ++i) __builtin_prefetch(base + i * kLanes);
 }
 
+// Asks for the data of leaf c that scan_cluster_masked reads first.
+inline void ExactSearch::prefetch_masked(int c) const {
+  const Cluster& cl = clusters_[c];
+  const std::size_t b0 = static_cast<std::size_t>(cl.first_block), nb = static_cast<std::size_t>(cl.num_blocks);
+  for (std::size_t i = 0; i < nb; ++i) __builtin_prefetch(&mu_dist_[(b0 + i) * kLanes]);
+  const std::int32_t* s1 = &st1_[b0 * (ph_ + 2) * kLanes];
+  for (std::size_t i = 0; i < static_cast<std::size_t>(ph_ + 2) * nb; ++i) __builtin_prefetch(s1 + i * kLanes);
+  const std::int32_t* g = &gdev_[b0 * gp_ * kLanes];
+  for (std::size_t i = 0; i < static_cast<std::size_t>(gp_) * nb; ++i) __builtin_prefetch(g + i * kLanes);
+}
+
 // Unmasked query, exact: depth-first descent of the kd-tree, nearer child first, skipping
 // every node that cannot hold a candidate whose bound times its factor is within the best
 // penalised distance found. Untracked: a node's bound against the table's smallest factor.
@@ -1069,28 +1096,33 @@ bool ExactSearch::descend_limited(const Query& q, const Penalty& p, int max_leav
   return false;
 }
 
-// Masked query, one leaf: per lane the triangle-inequality bound min_r (|q_r - mu|_w -
-// |a - mu|)_+^2 against the lane's own threshold (its factor); the blocks with a lane left get
-// the masked distance in integers: the entries of weight 1 (a lower bound for weights in
-// [0, 1]), features and query clamped to the features' range and rounded to fs_ steps, so that
-// with E the exact integer sum over the n such entries, |q - a|_w >= fs_ (sqrt(E) - sqrt(n))
-// (as in scan_cluster); the lanes whose bound can still win get the reference's evaluation.
+// Masked query, one leaf. Rotation r's filled row x_r holds the query where a whole group of
+// three features (a face's colour) has weight 1 and the mean elsewhere (the missing groups
+// M_r), so that for every member a
+//     |q_r - a|_w^2 >= sum over the groups not in M_r of |q_r - a|^2 = |x_r - a|^2 - dev_r(a),
+// dev_r(a) = sum over the groups g in M_r of |a_g - mean_g|^2 (weights in [0, 1], at least
+// the kept ones 1), an identity for the second step. |x_r - a| is bounded below like an
+// unmasked query's (stage 1, stage 2, the completion, from the same integer records) and
+// dev_r from above (gdev_, rounded up); delta_r takes the float rounding of the coordinates
+// (relative 2^-24 of |x_r - mean| + |a - mean|) with a factor of a thousand to spare. A lane is
+// ruled out when for every rotation its bound exceeds sqrt(its threshold + dev_r). Before,
+// the triangle-inequality bound min_r (|q_r - mu|_w - |a - mu|)_+^2 rules out whole blocks.
 void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   ++s.visits;
   const float dm0 = s.dm[c], dm1 = s.dm[mpad_ + c], dm2 = s.dm[2 * static_cast<std::size_t>(mpad_) + c];
   const bool per_lane = s.prune && p.counts;
   const int K = per_lane ? ensure_thresholds(p, best, s) : 1;
   const float t1 = s.prune ? threshold_f(s.slack * best.penalised, s.fmin) : kInf;
-  // Integer thresholds by level (refreshed per leaf: a better best found in between only
-  // leaves them too large, which is conservative).
-  std::uint32_t ethr[Scratch::kThr];
-  for (int d = 0; d < K; ++d) ethr[d] = integer_threshold(per_lane ? s.thr[d] : t1, fs_, s.mask_n);
+  const float root1 = static_cast<float>(std::sqrt(d1_ + 1.0)), root2 = static_cast<float>(std::sqrt(d2_ + 1.0));
+  const float step = static_cast<float>(qs_), gstep = static_cast<float>(gs_ * (1 + 1e-5));
+  constexpr float kUp = 1.f + 1e-5f;
+  s.msurv.clear();
   const Cluster& cl = clusters_[c];
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
     Lanes tl;
-    std::int32_t level[kLanes] = {};
     if (per_lane) {
+      std::int32_t level[kLanes];
       lane_levels(b, p, s, K, level);
       alignas(64) float th[kLanes];
       for (int l = 0; l < kLanes; ++l) th[l] = id_[lb0 + l] < 0 ? -kInf : s.thr[level[l]];
@@ -1104,40 +1136,133 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       const Lanes lb = vmin(e0 * e0, vmin(e1 * e1, e2 * e2));
       if (!(hmin(lb - tl) <= 0.f)) continue;
     }
-    const std::int32_t* fb = &featq_[static_cast<std::size_t>(b) * fp_ * kLanes];
-    std::uint32_t e[kLanes];
+    const std::int32_t* rec = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes];
+    const std::int32_t* rec2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes];
+    const std::int32_t* gd = &gdev_[static_cast<std::size_t>(b) * gp_ * kLanes];
+    alignas(64) float dev[3][kLanes];
 #if defined(__AVX512BW__)
-    __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
-    for (int k = 0; k < fp_; ++k) {
-      const __m512i v = _mm512_loadu_si512(fb + static_cast<std::size_t>(k) * kLanes);
+    // The groups' deviations per rotation (exact integer sums, then rounded up in float).
+    __m512i di[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+    for (int k = 0; k < gp_; ++k) {
+      const __m512i u = _mm512_loadu_si512(gd + static_cast<std::size_t>(k) * kLanes);
       for (int r = 0; r < 3; ++r) {
-        const __m512i d = _mm512_and_si512(_mm512_sub_epi16(v, _mm512_set1_epi32(s.mq[r * fp_ + k])),
-                                           _mm512_set1_epi32(s.mw[r * fp_ + k]));
-        a[r] = dot_pairs(a[r], d, d);
+        const std::int32_t m = s.gm[static_cast<std::size_t>(r) * gp_ + k];
+        if (m) di[r] = dot_pairs(di[r], u, _mm512_set1_epi32(m));
       }
     }
-    _mm512_storeu_si512(e, _mm512_maskz_min_epu32(kAll, a[0], _mm512_maskz_min_epu32(kAll, a[1], a[2])));
-#else
-    for (int l = 0; l < kLanes; ++l) {
-      e[l] = std::numeric_limits<std::uint32_t>::max();
+    __m512 rhs[3];
+    const __m512 thv = _mm512_loadu_ps(reinterpret_cast<const float*>(&tl));
+    for (int r = 0; r < 3; ++r) {
+      const __m512 dv = _mm512_mul_ps(_mm512_maskz_cvtepi32_ps(kAll, di[r]), _mm512_set1_ps(gstep));
+      _mm512_store_ps(dev[r], dv);
+      rhs[r] = _mm512_maskz_sqrt_ps(kAll, _mm512_mul_ps(_mm512_add_ps(thv, dv), _mm512_set1_ps(kUp)));
+    }
+    // Whether some rotation's bound step (sqrt(E_r) - root) - delta_r is within rhs_r.
+    const auto within = [&](const __m512i e[3], float root) {
+      __mmask16 k = 0;
       for (int r = 0; r < 3; ++r) {
-        std::uint32_t sum = 0;
-        for (int k = 0; k < fp_; ++k)
-          for (int i = 0; i < 2; ++i) {
-            if (!half(s.mw[r * fp_ + k], i)) continue;
-            const std::int32_t d = half(fb[static_cast<std::size_t>(k) * kLanes + l], i) - half(s.mq[r * fp_ + k], i);
-            sum += static_cast<std::uint32_t>(d * d);
-          }
-        e[l] = std::min(e[l], sum);
+        const __m512 d = _mm512_sub_ps(_mm512_mul_ps(_mm512_set1_ps(step), _mm512_sub_ps(_mm512_maskz_sqrt_ps(kAll, _mm512_maskz_cvtepu32_ps(kAll, e[r])),
+                                                                                         _mm512_set1_ps(root))),
+                                       _mm512_set1_ps(s.delta[r]));
+        k |= _mm512_cmp_ps_mask(d, rhs[r], _CMP_LE_OQ);
       }
+      return k;
+    };
+    // Stage 1, per rotation with its gap.
+    const __m512i hh = _mm512_loadu_si512(rec + ph_ * kLanes);
+    __m512i ih[3], eh[3], e1[3];
+    for (int r = 0; r < 3; ++r) ih[r] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(s.qh[r])), hh);
+    dot_block(rec, ph_, s.qa.data(), ih, eh);
+    const __m512i n1 = _mm512_loadu_si512(rec + (ph_ + 1) * kLanes);
+    for (int r = 0; r < 3; ++r) {
+      const __m512i g = _mm512_sub_epi32(n1, _mm512_set1_epi32(s.q1[r]));
+      e1[r] = _mm512_add_epi32(eh[r], _mm512_mullo_epi32(g, g));
+    }
+    __mmask16 keep = static_cast<__mmask16>(valid_[b]) & within(e1, root1);
+    if (!keep) continue;
+    // Stage 2.
+    const __m512i mm = _mm512_loadu_si512(rec2 + pm_ * kLanes);
+    __m512i im[3], e2[3];
+    for (int r = 0; r < 3; ++r) im[r] = _mm512_add_epi32(_mm512_add_epi32(eh[r], _mm512_set1_epi32(static_cast<int>(s.qm[r]))), mm);
+    dot_block(rec2, pm_, s.qb.data(), im, e2);
+    const __m512i n2 = _mm512_loadu_si512(rec2 + (pm_ + 1) * kLanes);
+    for (int r = 0; r < 3; ++r) {
+      const __m512i g = _mm512_sub_epi32(n2, _mm512_set1_epi32(s.q2[r]));
+      e2[r] = _mm512_add_epi32(e2[r], _mm512_mullo_epi32(g, g));
+    }
+    keep &= within(e2, root2);
+    for (unsigned bits = keep; bits; bits &= bits - 1) {
+      const int l = __builtin_ctz(bits);
+      const std::size_t lane = lb0 + static_cast<std::size_t>(l);
+      for (int k = 0; k < rp_; k += kLanes) __builtin_prefetch(&rowq_[lane * rp_ + k]);
+      s.msurv.push_back({lane, {dev[0][l], dev[1][l], dev[2][l]}});
+    }
+#else
+    // The same, one lane at a time.
+    for (int l = 0; l < kLanes; ++l) {
+      const std::size_t lane = lb0 + static_cast<std::size_t>(l);
+      if (id_[lane] < 0) continue;
+      bool in1 = false, in2 = false;
+      for (int r = 0; r < 3; ++r) {
+        std::uint32_t di = 0;
+        for (int k = 0; k < gp_; ++k)
+          for (int i = 0; i < 2; ++i)
+            di += static_cast<std::uint32_t>(half(gd[static_cast<std::size_t>(k) * kLanes + l], i) *
+                                             half(s.gm[static_cast<std::size_t>(r) * gp_ + k], i));
+        dev[r][l] = static_cast<float>(di) * gstep;
+        const float rhs = std::sqrt((tl[l] + dev[r][l]) * kUp);
+        const std::int32_t* s1 = rec + l;
+        const std::int32_t* s2 = rec2 + l;
+        std::uint32_t e = static_cast<std::uint32_t>(s1[ph_ * kLanes]) + s.qh[r];
+        for (int k = 0; k < ph_; ++k)
+          for (int i = 0; i < 2; ++i) e += static_cast<std::uint32_t>(half(s1[k * kLanes], i) * half(s.qa[r * ph_ + k], i));
+        const std::int32_t g1 = s1[(ph_ + 1) * kLanes] - s.q1[r];
+        const std::uint32_t m1 = e + static_cast<std::uint32_t>(g1 * g1);
+        e += static_cast<std::uint32_t>(s2[pm_ * kLanes]) + s.qm[r];
+        for (int k = 0; k < pm_; ++k)
+          for (int i = 0; i < 2; ++i) e += static_cast<std::uint32_t>(half(s2[k * kLanes], i) * half(s.qb[r * pm_ + k], i));
+        const std::int32_t g2 = s2[(pm_ + 1) * kLanes] - s.q2[r];
+        const std::uint32_t m2 = e + static_cast<std::uint32_t>(g2 * g2);
+        in1 = in1 || step * (std::sqrt(static_cast<float>(m1)) - root1) - s.delta[r] <= rhs;
+        in2 = in2 || step * (std::sqrt(static_cast<float>(m2)) - root2) - s.delta[r] <= rhs;
+      }
+      if (in1 && in2) s.msurv.push_back({lane, {dev[0][l], dev[1][l], dev[2][l]}});
     }
 #endif
-    for (int l = 0; l < kLanes; ++l) {
-      if (id_[lb0 + l] < 0 || e[l] > ethr[level[l]]) continue;
-      ++s.lanes;
-      const double root = std::max(0.0, std::sqrt(static_cast<double>(e[l])) - std::sqrt(static_cast<double>(s.mask_n)));
-      evaluate(lb0 + l, static_cast<float>(fs_ * fs_ * root * root * (1.0 - 1e-6)), q, p, s, best);
+  }
+  s.lanes += s.msurv.size();
+  // The survivors' |x_r - a| from their integer rows (all coordinates), less dev_r: a lower
+  // bound of the masked distance for the reference's evaluation.
+  float t = t1;
+  const double root_n = std::sqrt(static_cast<double>(dim_));
+  for (const Scratch::MaskedLane& m : s.msurv) {
+    const std::size_t lane = m.lane;
+    const std::int32_t* row = &rowq_[lane * rp_];
+    std::uint32_t e[3];
+#if defined(__AVX512BW__)
+    __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+    for (int k = 0; k < rp_; k += kLanes) {
+      const __m512i u = _mm512_loadu_si512(row + k);
+      for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_loadu_si512(&s.yq[static_cast<std::size_t>(r) * rp_ + k]));
     }
+    for (int r = 0; r < 3; ++r) e[r] = rn_[lane] + s.yn[r] + sum_lanes(a[r]);
+#else
+    for (int r = 0; r < 3; ++r) {
+      e[r] = rn_[lane] + s.yn[r];
+      for (int k = 0; k < rp_; ++k)
+        for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
+    }
+#endif
+    double dist = kInfD;
+    for (int r = 0; r < 3; ++r) {
+      const double x = std::max(0.0, rq_ * (std::sqrt(static_cast<double>(e[r])) - root_n) - s.delta[r]);
+      dist = std::min(dist, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6));
+    }
+    const float d = static_cast<float>(std::max(0.0, dist) * (1.0 - 1e-6));
+    if (!(d <= t)) continue;
+    const double before = best.penalised;
+    evaluate(lane, d, q, p, s, best);
+    if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
   }
 }
 
@@ -1151,21 +1276,25 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   // The triangle inequality needs |x|_w <= |x|: weights in [0, 1] (they are 0 or 1).
   for (float x : q.weight)
     if (!(x >= 0.f && x <= 1.f)) s.prune = false;
-  // The integer query of scan_cluster_masked: per rotation the entries of weight 1, rounded,
-  // with a mask of all ones (0 elsewhere), two to a 32-bit pair; mask_n the most such entries.
-  s.mq.assign(3 * static_cast<std::size_t>(fp_), 0);
-  s.mw.assign(3 * static_cast<std::size_t>(fp_), 0);
-  s.mask_n = 0;
+  // The filled rows of scan_cluster_masked: the groups of weight 1 (all three features) as
+  // they are, the others at the mean, in the principal basis like an unmasked query's; the
+  // missing groups' masks; the rows' rounding allowance.
+  s.tmp.resize(3 * static_cast<std::size_t>(D + pd_));
+  s.gm.assign(3 * static_cast<std::size_t>(gp_), 0);
   for (int r = 0; r < 3; ++r) {
-    int n = 0;
-    for (int t = 0; t < D; ++t) {
-      if (!(q.weight[static_cast<std::size_t>(r) * D + t] >= 1.f)) continue;
-      ++n;
-      put_half(s.mq[static_cast<std::size_t>(r) * fp_ + t / 2], t % 2, quantise_feature(q.rotated[static_cast<std::size_t>(r) * D + t]));
-      put_half(s.mw[static_cast<std::size_t>(r) * fp_ + t / 2], t % 2, -1);
+    const float* v = q.rotated.data() + static_cast<std::size_t>(r) * D;
+    const float* w = q.weight.data() + static_cast<std::size_t>(r) * D;
+    double* x = s.tmp.data() + static_cast<std::size_t>(r) * D;
+    for (int g = 0; g < ng_; ++g) {
+      const int t0 = 3 * g, t1 = std::min(D, 3 * g + 3);
+      bool kept = true;
+      for (int t = t0; t < t1; ++t) kept = kept && w[t] >= 1.f;
+      for (int t = t0; t < t1; ++t) x[t] = kept ? v[t] - mean_[t] : 0.0;
+      if (!kept) put_half(s.gm[static_cast<std::size_t>(r) * gp_ + g / 2], g % 2, 1);
     }
-    s.mask_n = std::max(s.mask_n, n);
   }
+  prepare_rows(s);
+  for (int r = 0; r < 3; ++r) s.delta[r] = static_cast<float>(1e-4 * (umax_ + s.norm[r]) + 1e-4);
   s.lb.resize(mpad_);
   s.dm.resize(3 * static_cast<std::size_t>(mpad_));
   float* lb = s.lb.data();
@@ -1193,15 +1322,79 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   for (int c = 0; c < m; ++c) s.order.emplace_back(lb[c], c);
   std::sort(s.order.begin(), s.order.end());
   int visits = 0;
-  for (const auto& [b, c] : s.order) {
+  // Tracked counts (see descend): the lanes' levels from the tracked copy, a leaf's smallest
+  // factor from its tracked minimum.
+  const bool tracked = s.prune && p.counts && p.counts == tracked_ && std::is_sorted(p.factor_sq->begin(), p.factor_sq->end());
+  s.lane_counts = tracked;
+  for (std::size_t i = 0; i < s.order.size(); ++i) {
+    const auto [b, c] = s.order[i];
     if (s.prune && static_cast<double>(b) > threshold(s.slack * best.penalised, s.fmin)) break;
     if (max_leaves > 0 && visits >= max_leaves) return true;
     ++visits;  // counted even when ruled out below: the visited set depends on the query alone
+    if (i + 1 < s.order.size()) prefetch_masked(s.order[i + 1].second);
     // The leaf's smallest factor can rule it out without measuring its members.
-    if (s.prune && p.counts && static_cast<double>(b) > threshold(s.slack * best.penalised, min_factor(c, p, s.fmin))) continue;
+    if (s.prune && p.counts) {
+      double f;
+      if (tracked) {
+        const std::vector<double>& table = *p.factor_sq;
+        const std::uint32_t m = node_min_[static_cast<std::size_t>(block_node_[clusters_[c].first_block])];
+        f = table[std::min<std::size_t>(m > p.c_min ? m - p.c_min : 0, table.size() - 1)];
+      } else {
+        f = min_factor(c, p, s.fmin);
+      }
+      if (static_cast<double>(b) > threshold(s.slack * best.penalised, f)) continue;
+    }
     scan_cluster_masked(c, q, p, s, best);
   }
   return false;
+}
+
+// The query rows x_r - mean (s.tmp, 3 x dim) in the principal basis (double, stored float):
+// their first `dims` coordinates and all of them as padded vectors, their norms beyond dims
+// and dims2, their integer forms for the stages and the completion, their norms.
+void ExactSearch::prepare_rows(Scratch& s) const {
+  const int D = dim_;
+  s.y.assign(3 * static_cast<std::size_t>(rs_), 0.f);
+  s.yh.assign(3 * static_cast<std::size_t>(hs_), 0.f);
+  s.qa.assign(3 * static_cast<std::size_t>(ph_), 0);
+  s.qb.assign(3 * static_cast<std::size_t>(pm_), 0);
+  s.yq.assign(3 * static_cast<std::size_t>(rp_), 0);
+  double* ys = s.tmp.data() + 3 * static_cast<std::size_t>(D);
+  project(s.tmp.data(), 3, ys);
+  for (int r = 0; r < 3; ++r) {
+    const double* y = ys + static_cast<std::size_t>(r) * pd_;
+    double tail = 0, t1 = 0, t2 = 0;
+    for (int j = D - 1; j >= 0; --j) {
+      const double x = y[j];
+      const float xf = static_cast<float>(x);
+      s.y[static_cast<std::size_t>(r) * rs_ + j] = xf;
+      if (j < d1_) s.yh[static_cast<std::size_t>(r) * hs_ + j] = xf;
+      tail += x * x;
+      if (j == d1_) t1 = tail;
+      if (j == d2_) t2 = tail;
+    }
+    s.res1[r] = static_cast<float>(std::sqrt(t1));
+    s.norm[r] = std::sqrt(tail);
+    // The integer coordinates, quantised from the stored floats like the members'.
+    s.qh[r] = s.qm[r] = 0;
+    for (int j = 0; j < d2_; ++j) {
+      const std::int32_t x = quantise(s.y[static_cast<std::size_t>(r) * rs_ + j]);
+      const int jj = j < d1_ ? j : j - d1_;
+      // -2 x as the low (even coordinate) or high (odd) 16 bits.
+      put_half(j < d1_ ? s.qa[static_cast<std::size_t>(r) * ph_ + jj / 2] : s.qb[static_cast<std::size_t>(r) * pm_ + jj / 2],
+               jj % 2, -2 * x);
+      (j < d1_ ? s.qh[r] : s.qm[r]) += static_cast<std::uint32_t>(x * x);
+    }
+    s.q1[r] = quantise(static_cast<float>(std::sqrt(t1)));
+    s.q2[r] = quantise(static_cast<float>(std::sqrt(t2)));
+    // The completion's integer row: -2 x per coordinate, two to a pair, and |x|^2.
+    s.yn[r] = 0;
+    for (int j = 0; j < D; ++j) {
+      const std::int32_t x = quantise_row(s.y[static_cast<std::size_t>(r) * rs_ + j]);
+      put_half(s.yq[static_cast<std::size_t>(r) * rp_ + j / 2], j % 2, -2 * x);
+      s.yn[r] += static_cast<std::uint32_t>(x * x);
+    }
+  }
 }
 
 Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, double slack) const {
@@ -1230,51 +1423,10 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
   if (q.has_wildcards) {
     limited = scan_masked(q, p, max_leaves, s, best);
   } else {
-    // The rotations in the principal basis (double, stored float), their first `dims`
-    // coordinates and those from dims2 on as padded vectors, their norms beyond dims, dims2.
-    s.y.assign(3 * static_cast<std::size_t>(rs_), 0.f);
-    s.yh.assign(3 * static_cast<std::size_t>(hs_), 0.f);
-    s.qa.assign(3 * static_cast<std::size_t>(ph_), 0);
-    s.qb.assign(3 * static_cast<std::size_t>(pm_), 0);
-    s.yq.assign(3 * static_cast<std::size_t>(rp_), 0);
     s.tmp.resize(3 * static_cast<std::size_t>(D + pd_));
-    double* ys = s.tmp.data() + 3 * static_cast<std::size_t>(D);
     for (int r = 0; r < 3; ++r)
       for (int t = 0; t < D; ++t) s.tmp[static_cast<std::size_t>(r) * D + t] = q.rotated[static_cast<std::size_t>(r) * D + t] - mean_[t];
-    project(s.tmp.data(), 3, ys);
-    for (int r = 0; r < 3; ++r) {
-      const double* y = ys + static_cast<std::size_t>(r) * pd_;
-      double tail = 0, t1 = 0, t2 = 0;
-      for (int j = D - 1; j >= 0; --j) {
-        const double x = y[j];
-        const float xf = static_cast<float>(x);
-        s.y[static_cast<std::size_t>(r) * rs_ + j] = xf;
-        if (j < d1_) s.yh[static_cast<std::size_t>(r) * hs_ + j] = xf;
-        tail += x * x;
-        if (j == d1_) t1 = tail;
-        if (j == d2_) t2 = tail;
-      }
-      s.res1[r] = static_cast<float>(std::sqrt(t1));
-      // The integer coordinates, quantised from the stored floats like the members'.
-      s.qh[r] = s.qm[r] = 0;
-      for (int j = 0; j < d2_; ++j) {
-        const std::int32_t x = quantise(s.y[static_cast<std::size_t>(r) * rs_ + j]);
-        const int jj = j < d1_ ? j : j - d1_;
-        // -2 x as the low (even coordinate) or high (odd) 16 bits.
-        put_half(j < d1_ ? s.qa[static_cast<std::size_t>(r) * ph_ + jj / 2] : s.qb[static_cast<std::size_t>(r) * pm_ + jj / 2],
-                 jj % 2, -2 * x);
-        (j < d1_ ? s.qh[r] : s.qm[r]) += static_cast<std::uint32_t>(x * x);
-      }
-      s.q1[r] = quantise(static_cast<float>(std::sqrt(t1)));
-      s.q2[r] = quantise(static_cast<float>(std::sqrt(t2)));
-      // The completion's integer row: -2 x per coordinate, two to a pair, and |x|^2.
-      s.yn[r] = 0;
-      for (int j = 0; j < D; ++j) {
-        const std::int32_t x = quantise_row(s.y[static_cast<std::size_t>(r) * rs_ + j]);
-        put_half(s.yq[static_cast<std::size_t>(r) * rp_ + j / 2], j % 2, -2 * x);
-        s.yn[r] += static_cast<std::uint32_t>(x * x);
-      }
-    }
+    prepare_rows(s);
     if (max_leaves > 0)
       limited = descend_limited(q, p, max_leaves, s, best);
     else

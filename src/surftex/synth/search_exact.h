@@ -30,10 +30,13 @@
 // so no candidate that could win or tie is ever skipped.
 //
 // Queries with wild cards (boundary faces) use the masked distance |q - a|_w, for which the
-// principal-basis bounds do not hold; leaves are bounded with the triangle inequality,
-// |q - a|_w >= |q - mu|_w - |a - mu| for the leaf's full-space centroid mu (weights in
-// [0, 1]), visited in increasing bound, and their members bounded in the original
-// coordinates (the entries of weight 1, in integers: scan_cluster_masked).
+// principal-basis bounds do not hold directly; leaves are bounded with the triangle
+// inequality, |q - a|_w >= |q - mu|_w - |a - mu| for the leaf's full-space centroid mu
+// (weights in [0, 1]), visited in increasing bound. Their members are bounded through the
+// query filled with the mean m where a group of three features (a face's colour) is not all
+// of weight 1: |q - a|_w^2 >= |x - a|^2 - sum over those groups of |a_g - m_g|^2, the first
+// term bounded like an unmasked query's (the same stages and records), the second stored per
+// member and group (scan_cluster_masked).
 #pragma once
 
 #include <atomic>
@@ -111,15 +114,16 @@ class ExactSearch : public NeighbourSearch {
   };
   struct Scratch;
   void project(const double* x, int rows, double* y) const;
+  void prepare_rows(Scratch& s) const;
   float node_bound(std::int32_t n, const Scratch& s) const;
   float box_bound(const float* box, float res_lo, float res_hi, const Scratch& s) const;
   void prefetch_leaf(int c) const;
+  void prefetch_masked(int c) const;
   void track_node(std::size_t i, const std::uint32_t* counts) const;
   double min_factor(int c, const Penalty& p, double floor) const;
   int ensure_thresholds(const Penalty& p, const Match& best, Scratch& s) const;
   void lane_levels(std::int32_t b, const Penalty& p, const Scratch& s, int K, std::int32_t* level) const;
   std::int32_t quantise(double x) const;
-  std::int32_t quantise_feature(double x) const;
   std::int32_t quantise_row(double x) const;
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
@@ -147,9 +151,7 @@ class ExactSearch : public NeighbourSearch {
   std::vector<Cluster> clusters_;
   int mpad_ = 0;  // leaves rounded up to a multiple of 16 (leaf arrays are padded)
   std::vector<float> mu_, mu_rad_;  // leaf centroids mu_[t * mpad_ + c] and radii
-  // Members, lane = block * 16 + l: rows_[lane * rs_ + j] all coordinates (zero padded),
-  // featq_[(b * fp_ + t / 2) * 16 + l] the features as integers (quantise_feature), two to a
-  // pair, res1_[lane] the norm beyond d1_. The stages'
+  // Members, lane = block * 16 + l: res1_[lane] the norm beyond d1_. The stages'
   // integer coordinates (see scan_cluster), one record of 16-lane rows per block and stage:
   // st1_[(b * (ph_ + 2) + k) * 16 + l] for k < ph_ coordinates 2 k and 2 k + 1 (< d1_, else 0)
   // as the low and high 16 bits, then the row of their sums of squares and the row of the
@@ -160,9 +162,12 @@ class ExactSearch : public NeighbourSearch {
   std::vector<std::uint32_t> rn_;   // their sums of squares
   int rp_ = 0, rk_ = 0;             // pairs per row (padded to 16); largest integer magnitude
   double rq_ = 1;                   // the rows' step
-  std::vector<std::int32_t> featq_;
-  int fp_ = 0, fq_ = 0;            // feature pairs per lane; their largest integer magnitude
-  double fmid_ = 0, fs_ = 1;       // features' middle and step
+  // gdev_[(b * gp_ + g / 2) * 16 + l]: the squared deviation of group g (features 3 g, 3 g + 1,
+  // 3 g + 2) from the mean, in gs_ steps rounded up, two groups to a pair.
+  std::vector<std::int32_t> gdev_;
+  int ng_ = 0, gp_ = 0;            // groups, pairs of them
+  double gs_ = 1;                  // their step
+  double umax_ = 0;                // the largest distance of a candidate to the mean
   std::vector<std::int32_t> st1_, st2_;
   std::vector<std::uint16_t> valid_;
   std::vector<float> mu_dist_;  // per lane: distance of the features to the leaf centroid
