@@ -583,26 +583,39 @@ inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, S
 
 // The reference's own evaluation of lane `lane` (candidate id_[lane]) when `dist`, a lower
 // bound of its distance (a few integer steps below it), times its factor can still win or tie.
-inline void ExactSearch::evaluate(std::size_t lane, float dist, const Query& q, const Penalty& p, Scratch& s,
+// `dist[r]` is a lower bound of the lane's raw distance at rotation r. Only the rotations whose
+// bound is within the lane's threshold are measured: a rotation beyond it cannot win, and
+// cannot tie with one within it, so the reference's choice (the lowest distance, the lowest
+// rotation on ties) is unchanged whenever the candidate can win; when none is within, the
+// candidate cannot win.
+inline void ExactSearch::evaluate(std::size_t lane, const float dist[3], const Query& q, const Penalty& p, Scratch& s,
                                   Match& best) const {
   const std::int64_t a = id_[lane];
   if (a < 0) return;
   const double f = p.factor(static_cast<std::size_t>(a));
+  float t = kInf;
   if (s.prune) {
     // The threshold of the lane's count from the table (no smaller than its own: see
     // ensure_thresholds), without counts the one of factor 1.
-    float t;
     if (p.counts) {
       const int K = ensure_thresholds(p, best, s);
       t = s.thr[count_level(p.counts[a], p.c_min, K)];
     } else {
       t = threshold_f(s.slack * best.penalised, f);
     }
-    if (dist > t) return;
   }
-  float dd;
-  int r;
-  best_rotation(q, c_->feature(static_cast<std::size_t>(a)), dd, r);
+  const float* row = c_->feature(static_cast<std::size_t>(a));
+  float dd = kInf;
+  int r = -1;
+  for (int rr = 0; rr < 3; ++rr) {
+    if (!(dist[rr] <= t)) continue;
+    const float x = raw_distance(q, rr, row);
+    if (r < 0 || x < dd) {
+      dd = x;
+      r = rr;
+    }
+  }
+  if (r < 0) return;
   ++s.exact;
   consider(best, a, static_cast<double>(dd) * f, dd, r);
 }
@@ -826,9 +839,12 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
         for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
     }
 #endif
-    const double root = std::max(0.0, std::sqrt(static_cast<double>(std::min({e[0], e[1], e[2]}))) - root_n);
-    const float dist = static_cast<float>(rq_ * rq_ * root * root * (1.0 - 1e-6));
-    if (!(dist <= t)) continue;
+    float dist[3];
+    for (int r = 0; r < 3; ++r) {
+      const double root = std::max(0.0, std::sqrt(static_cast<double>(e[r])) - root_n);
+      dist[r] = static_cast<float>(rq_ * rq_ * root * root * (1.0 - 1e-6));
+    }
+    if (!(std::min({dist[0], dist[1], dist[2]}) <= t)) continue;
     const double before = best.penalised;
     evaluate(lane, dist, q, p, s, best);
     if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
@@ -1253,13 +1269,12 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
         for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
     }
 #endif
-    double dist = kInfD;
+    float d[3];
     for (int r = 0; r < 3; ++r) {
       const double x = std::max(0.0, rq_ * (std::sqrt(static_cast<double>(e[r])) - root_n) - s.delta[r]);
-      dist = std::min(dist, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6));
+      d[r] = static_cast<float>(std::max(0.0, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6)) * (1.0 - 1e-6));
     }
-    const float d = static_cast<float>(std::max(0.0, dist) * (1.0 - 1e-6));
-    if (!(d <= t)) continue;
+    if (!(std::min({d[0], d[1], d[2]}) <= t)) continue;
     const double before = best.penalised;
     evaluate(lane, d, q, p, s, best);
     if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);

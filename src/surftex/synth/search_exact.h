@@ -130,7 +130,7 @@ class ExactSearch : public NeighbourSearch {
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   void scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
-  void evaluate(std::size_t lane, float dist, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+  void evaluate(std::size_t lane, const float dist[3], const Query& q, const Penalty& p, Scratch& s, Match& best) const;
 
   const CandidateSet* c_;
   std::size_t n_ = 0;
