@@ -678,14 +678,19 @@ inline __m512i count_levels(const std::uint32_t* copy, const std::int32_t* ids, 
   return _mm512_maskz_min_epu32(kAll, diff, _mm512_set1_epi32(K - 1));
 }
 
-// Per lane min over r of e[r] + (norm - q[r])^2 (unsigned).
-inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t q[3]) {
-  __m512i m = _mm512_set1_epi32(-1);
+// Per lane and rotation r: e[r] + (norm - q[r])^2, the sum with the gap of the trailing norms.
+inline void with_gaps(const __m512i e[3], __m512i norm, const std::int32_t q[3], __m512i out[3]) {
   for (int r = 0; r < 3; ++r) {
     const __m512i g = _mm512_sub_epi32(norm, _mm512_set1_epi32(q[r]));
-    m = _mm512_maskz_min_epu32(kAll, m, _mm512_add_epi32(e[r], _mm512_mullo_epi32(g, g)));
+    out[r] = _mm512_add_epi32(e[r], _mm512_mullo_epi32(g, g));
   }
-  return m;
+}
+
+// Per lane min over r of e[r] + (norm - q[r])^2 (unsigned).
+inline __m512i min_with_gap(const __m512i e[3], __m512i norm, const std::int32_t q[3]) {
+  __m512i g[3];
+  with_gaps(e, norm, q, g);
+  return _mm512_maskz_min_epu32(kAll, g[0], _mm512_maskz_min_epu32(kAll, g[1], g[2]));
 }
 #endif
 
@@ -719,6 +724,23 @@ inline float ExactSearch::box_bound(const float* b, float res_lo, float res_hi, 
     best = std::min(best, hsum(acc) + g * g);
   }
   return best;
+}
+
+// The scalar form of the integer stages (scan_cluster): lane l of block b at rotation r, the
+// stage-1 sum with its gap (e1) and the stage-2 sum with its gap (e2), wrapping like the vectors.
+void ExactSearch::lane_stages(std::int32_t b, int l, const Scratch& s, int r, std::uint32_t& e1, std::uint32_t& e2) const {
+  const std::int32_t* s1 = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes + l];
+  const std::int32_t* s2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes + l];
+  std::uint32_t e = static_cast<std::uint32_t>(s1[ph_ * kLanes]) + s.qh[r];
+  for (int k = 0; k < ph_; ++k)
+    for (int i = 0; i < 2; ++i) e += static_cast<std::uint32_t>(half(s1[k * kLanes], i) * half(s.qa[r * ph_ + k], i));
+  const std::int32_t g1 = s1[(ph_ + 1) * kLanes] - s.q1[r];
+  e1 = e + static_cast<std::uint32_t>(g1 * g1);
+  e += static_cast<std::uint32_t>(s2[pm_ * kLanes]) + s.qm[r];
+  for (int k = 0; k < pm_; ++k)
+    for (int i = 0; i < 2; ++i) e += static_cast<std::uint32_t>(half(s2[k * kLanes], i) * half(s.qb[r * pm_ + k], i));
+  const std::int32_t g2 = s2[(pm_ + 1) * kLanes] - s.q2[r];
+  e2 = e + static_cast<std::uint32_t>(g2 * g2);
 }
 
 // Unmasked query, one leaf, in integers first. Stage 1 bounds each member with its first
@@ -797,22 +819,12 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
         thr1 = s.e1thr16[d];
         thr2 = s.e2thr16[d];
       }
-      const std::int32_t* s1 = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes + l];
-      const std::int32_t* s2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes + l];
       std::uint32_t m1 = std::numeric_limits<std::uint32_t>::max(), m2 = m1;
       for (int r = 0; r < 3; ++r) {
-        std::uint32_t e = static_cast<std::uint32_t>(s1[ph_ * kLanes]) + s.qh[r];
-        for (int k = 0; k < ph_; ++k)
-          for (int i = 0; i < 2; ++i)
-            e += static_cast<std::uint32_t>(half(s1[k * kLanes], i) * half(s.qa[r * ph_ + k], i));
-        const std::int32_t g1 = s1[(ph_ + 1) * kLanes] - s.q1[r];
-        m1 = std::min(m1, e + static_cast<std::uint32_t>(g1 * g1));
-        e += static_cast<std::uint32_t>(s2[pm_ * kLanes]) + s.qm[r];
-        for (int k = 0; k < pm_; ++k)
-          for (int i = 0; i < 2; ++i)
-            e += static_cast<std::uint32_t>(half(s2[k * kLanes], i) * half(s.qb[r * pm_ + k], i));
-        const std::int32_t g2 = s2[(pm_ + 1) * kLanes] - s.q2[r];
-        m2 = std::min(m2, e + static_cast<std::uint32_t>(g2 * g2));
+        std::uint32_t e1, e2;
+        lane_stages(b, l, s, r, e1, e2);
+        m1 = std::min(m1, e1);
+        m2 = std::min(m2, e2);
       }
       if (m1 <= thr1 && m2 <= thr2) s.survivors.push_back(lane);
     }
@@ -1152,11 +1164,11 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       const Lanes lb = vmin(e0 * e0, vmin(e1 * e1, e2 * e2));
       if (!(hmin(lb - tl) <= 0.f)) continue;
     }
-    const std::int32_t* rec = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes];
-    const std::int32_t* rec2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes];
     const std::int32_t* gd = &gdev_[static_cast<std::size_t>(b) * gp_ * kLanes];
     alignas(64) float dev[3][kLanes];
 #if defined(__AVX512BW__)
+    const std::int32_t* rec = &st1_[static_cast<std::size_t>(b) * (ph_ + 2) * kLanes];
+    const std::int32_t* rec2 = &st2_[static_cast<std::size_t>(b) * (pm_ + 2) * kLanes];
     // The groups' deviations per rotation (exact integer sums, then rounded up in float).
     __m512i di[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
     for (int k = 0; k < gp_; ++k) {
@@ -1189,11 +1201,7 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
     __m512i ih[3], eh[3], e1[3];
     for (int r = 0; r < 3; ++r) ih[r] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(s.qh[r])), hh);
     dot_block(rec, ph_, s.qa.data(), ih, eh);
-    const __m512i n1 = _mm512_loadu_si512(rec + (ph_ + 1) * kLanes);
-    for (int r = 0; r < 3; ++r) {
-      const __m512i g = _mm512_sub_epi32(n1, _mm512_set1_epi32(s.q1[r]));
-      e1[r] = _mm512_add_epi32(eh[r], _mm512_mullo_epi32(g, g));
-    }
+    with_gaps(eh, _mm512_loadu_si512(rec + (ph_ + 1) * kLanes), s.q1, e1);
     __mmask16 keep = static_cast<__mmask16>(valid_[b]) & within(e1, root1);
     if (!keep) continue;
     // Stage 2.
@@ -1201,11 +1209,7 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
     __m512i im[3], e2[3];
     for (int r = 0; r < 3; ++r) im[r] = _mm512_add_epi32(_mm512_add_epi32(eh[r], _mm512_set1_epi32(static_cast<int>(s.qm[r]))), mm);
     dot_block(rec2, pm_, s.qb.data(), im, e2);
-    const __m512i n2 = _mm512_loadu_si512(rec2 + (pm_ + 1) * kLanes);
-    for (int r = 0; r < 3; ++r) {
-      const __m512i g = _mm512_sub_epi32(n2, _mm512_set1_epi32(s.q2[r]));
-      e2[r] = _mm512_add_epi32(e2[r], _mm512_mullo_epi32(g, g));
-    }
+    with_gaps(e2, _mm512_loadu_si512(rec2 + (pm_ + 1) * kLanes), s.q2, e2);
     keep &= within(e2, root2);
     for (unsigned bits = keep; bits; bits &= bits - 1) {
       const int l = __builtin_ctz(bits);
@@ -1227,18 +1231,8 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
                                              half(s.gm[static_cast<std::size_t>(r) * gp_ + k], i));
         dev[r][l] = static_cast<float>(di) * gstep;
         const float rhs = std::sqrt((tl[l] + dev[r][l]) * kUp);
-        const std::int32_t* s1 = rec + l;
-        const std::int32_t* s2 = rec2 + l;
-        std::uint32_t e = static_cast<std::uint32_t>(s1[ph_ * kLanes]) + s.qh[r];
-        for (int k = 0; k < ph_; ++k)
-          for (int i = 0; i < 2; ++i) e += static_cast<std::uint32_t>(half(s1[k * kLanes], i) * half(s.qa[r * ph_ + k], i));
-        const std::int32_t g1 = s1[(ph_ + 1) * kLanes] - s.q1[r];
-        const std::uint32_t m1 = e + static_cast<std::uint32_t>(g1 * g1);
-        e += static_cast<std::uint32_t>(s2[pm_ * kLanes]) + s.qm[r];
-        for (int k = 0; k < pm_; ++k)
-          for (int i = 0; i < 2; ++i) e += static_cast<std::uint32_t>(half(s2[k * kLanes], i) * half(s.qb[r * pm_ + k], i));
-        const std::int32_t g2 = s2[(pm_ + 1) * kLanes] - s.q2[r];
-        const std::uint32_t m2 = e + static_cast<std::uint32_t>(g2 * g2);
+        std::uint32_t m1, m2;
+        lane_stages(b, l, s, r, m1, m2);
         in1 = in1 || step * (std::sqrt(static_cast<float>(m1)) - root1) - s.delta[r] <= rhs;
         in2 = in2 || step * (std::sqrt(static_cast<float>(m2)) - root2) - s.delta[r] <= rhs;
       }
