@@ -10,6 +10,10 @@
 #   FILTER=regex      only the benchmarks whose name matches (e.g. FILTER=128/200k)
 #   BRUTE_MAX=200k    also the 200k brute run of the 40x target (about 6 more minutes)
 #   OUT=file          where the results go; UPDATE_BASELINE=1 also copies them to the baseline
+#   REPEAT=n          runs every exact and approximate benchmark n times (each in its own
+#                     process) and keeps the run of median synthesis time (the machine's speed
+#                     drifts by 10-25% within minutes; the brute force runs once, its minutes
+#                     average over the drift)
 set -euo pipefail
 BUILD=${1:-build}
 cd "$(dirname "$0")/.."
@@ -19,10 +23,13 @@ OUT=${OUT:-$BUILD/bench_results.json}
 FILTER=${FILTER:-.}
 BRUTE_MAX=${BRUTE_MAX:-50k}
 BRUTE_MAX_PX=${BRUTE_MAX_PX:-128}
+REPEAT=${REPEAT:-1}
+case "$REPEAT" in '' | *[!0-9]* | 0) echo "bench: REPEAT must be a positive integer, not '$REPEAT'" >&2; exit 2 ;; esac
 
 size_of() { case "$1" in 50k) echo 50000 ;; 200k) echo 200000 ;; 1M) echo 1000000 ;; *) echo 0 ;; esac; }
 LINES=$(mktemp)
-trap 'rm -f "$LINES"' EXIT
+ONE=$(mktemp)
+trap 'rm -f "$LINES" "$ONE"' EXIT
 start=$(date +%s)
 for name in $("$BIN" --benchmark_list_tests | grep -E "$FILTER"); do
   short=${name%%/iterations*}
@@ -32,7 +39,14 @@ for name in $("$BIN" --benchmark_list_tests | grep -E "$FILTER"); do
     continue
   fi
   echo "bench: $short" >&2
-  "$BIN" --summary="$LINES" --benchmark_filter="^${short}/" --benchmark_format=console >&2
+  runs=$REPEAT
+  [ "$search" = brute ] && runs=1
+  : >"$ONE"
+  for _ in $(seq "$runs"); do
+    "$BIN" --summary="$ONE" --benchmark_filter="^${short}/" --benchmark_format=console >&2
+  done
+  # The run of median s_total (the middle line when sorted by it).
+  sed -E 's/.*"s_total":([0-9.eE+-]+).*/\1 &/' "$ONE" | sort -g -k1,1 | sed -n "$(((runs + 1) / 2))p" | cut -d' ' -f2- >>"$LINES"
 done
 {
   echo '{"machine": "'"$(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"'",'
