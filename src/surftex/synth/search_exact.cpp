@@ -743,6 +743,26 @@ void ExactSearch::lane_stages(std::int32_t b, int l, const Scratch& s, int r, st
   e2 = e + static_cast<std::uint32_t>(g2 * g2);
 }
 
+// The completion (scan_cluster, scan_cluster_masked): per rotation the exact integer sum
+// |U|^2 + |V_r|^2 - 2 U.V_r of lane `lane`'s row and the query's completion row (wrapping).
+void ExactSearch::row_sums(std::size_t lane, const Scratch& s, std::uint32_t e[3]) const {
+  const std::int32_t* row = &rowq_[lane * rp_];
+#if defined(__AVX512BW__)
+  __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
+  for (int k = 0; k < rp_; k += kLanes) {
+    const __m512i u = _mm512_loadu_si512(row + k);
+    for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_loadu_si512(&s.yq[static_cast<std::size_t>(r) * rp_ + k]));
+  }
+  for (int r = 0; r < 3; ++r) e[r] = rn_[lane] + s.yn[r] + sum_lanes(a[r]);
+#else
+  for (int r = 0; r < 3; ++r) {
+    e[r] = rn_[lane] + s.yn[r];
+    for (int k = 0; k < rp_; ++k)
+      for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
+  }
+#endif
+}
+
 // Unmasked query, one leaf, in integers first. Stage 1 bounds each member with its first
 // `dims` coordinates plus the gap of the norms beyond (n1 = dims + 1 numbers), stage 2 with
 // `dims2` plus the gap of the norms beyond those (n2 = dims2 + 1): for each, member u and query
@@ -835,22 +855,8 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
   float t = t1;
   const double root_n = std::sqrt(static_cast<double>(dim_));
   for (const std::size_t lane : s.survivors) {
-    const std::int32_t* row = &rowq_[lane * rp_];
     std::uint32_t e[3];
-#if defined(__AVX512BW__)
-    __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
-    for (int k = 0; k < rp_; k += kLanes) {
-      const __m512i u = _mm512_loadu_si512(row + k);
-      for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_loadu_si512(&s.yq[static_cast<std::size_t>(r) * rp_ + k]));
-    }
-    for (int r = 0; r < 3; ++r) e[r] = rn_[lane] + s.yn[r] + sum_lanes(a[r]);
-#else
-    for (int r = 0; r < 3; ++r) {
-      e[r] = rn_[lane] + s.yn[r];
-      for (int k = 0; k < rp_; ++k)
-        for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
-    }
-#endif
+    row_sums(lane, s, e);
     float dist[3];
     for (int r = 0; r < 3; ++r) {
       const double root = std::max(0.0, std::sqrt(static_cast<double>(e[r])) - root_n);
@@ -1017,15 +1023,21 @@ inline void ExactSearch::prefetch_leaf(int c) const {
   for (std::size_t i = 0; i < lines; ++i) __builtin_prefetch(base + i * kLanes);
 }
 
-// Asks for the data of leaf c that scan_cluster_masked reads first.
+// Asks for the data of leaf c that scan_cluster_masked reads first: its stage-1 records
+// (prefetch_leaf), triangle-bound distances and group deviations.
 inline void ExactSearch::prefetch_masked(int c) const {
+  prefetch_leaf(c);
   const Cluster& cl = clusters_[c];
   const std::size_t b0 = static_cast<std::size_t>(cl.first_block), nb = static_cast<std::size_t>(cl.num_blocks);
   for (std::size_t i = 0; i < nb; ++i) __builtin_prefetch(&mu_dist_[(b0 + i) * kLanes]);
-  const std::int32_t* s1 = &st1_[b0 * (ph_ + 2) * kLanes];
-  for (std::size_t i = 0; i < static_cast<std::size_t>(ph_ + 2) * nb; ++i) __builtin_prefetch(s1 + i * kLanes);
   const std::int32_t* g = &gdev_[b0 * gp_ * kLanes];
   for (std::size_t i = 0; i < static_cast<std::size_t>(gp_) * nb; ++i) __builtin_prefetch(g + i * kLanes);
+}
+
+// Whether a search with penalty p may use the tracked counts (track_counts): pruning, the
+// tracked array, and a table that does not decrease (so a lower count bounds the factor).
+inline bool ExactSearch::uses_tracking(const Penalty& p, const Scratch& s) const {
+  return s.prune && p.counts && p.counts == tracked_ && std::is_sorted(p.factor_sq->begin(), p.factor_sq->end());
 }
 
 // Unmasked query, exact: depth-first descent of the kd-tree, nearer child first, skipping
@@ -1035,8 +1047,7 @@ inline void ExactSearch::prefetch_masked(int c) const {
 // minimum count m lie in its low box and have a factor of at least f(m), the others one of at
 // least f(m + 1) (the table does not decrease); a node is out when neither part can win.
 void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const {
-  const bool tracked = s.prune && p.counts && p.counts == tracked_ &&
-                       std::is_sorted(p.factor_sq->begin(), p.factor_sq->end());
+  const bool tracked = uses_tracking(p, s);
   s.lane_counts = tracked;
   auto& stack = s.dfs;
   stack.clear();
@@ -1247,22 +1258,8 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
   const double root_n = std::sqrt(static_cast<double>(dim_));
   for (const Scratch::MaskedLane& m : s.msurv) {
     const std::size_t lane = m.lane;
-    const std::int32_t* row = &rowq_[lane * rp_];
     std::uint32_t e[3];
-#if defined(__AVX512BW__)
-    __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
-    for (int k = 0; k < rp_; k += kLanes) {
-      const __m512i u = _mm512_loadu_si512(row + k);
-      for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_loadu_si512(&s.yq[static_cast<std::size_t>(r) * rp_ + k]));
-    }
-    for (int r = 0; r < 3; ++r) e[r] = rn_[lane] + s.yn[r] + sum_lanes(a[r]);
-#else
-    for (int r = 0; r < 3; ++r) {
-      e[r] = rn_[lane] + s.yn[r];
-      for (int k = 0; k < rp_; ++k)
-        for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
-    }
-#endif
+    row_sums(lane, s, e);
     float d[3];
     for (int r = 0; r < 3; ++r) {
       const double x = std::max(0.0, rq_ * (std::sqrt(static_cast<double>(e[r])) - root_n) - s.delta[r]);
@@ -1333,7 +1330,7 @@ bool ExactSearch::scan_masked(const Query& q, const Penalty& p, int max_leaves, 
   int visits = 0;
   // Tracked counts (see descend): the lanes' levels from the tracked copy, a leaf's smallest
   // factor from its tracked minimum.
-  const bool tracked = s.prune && p.counts && p.counts == tracked_ && std::is_sorted(p.factor_sq->begin(), p.factor_sq->end());
+  const bool tracked = uses_tracking(p, s);
   s.lane_counts = tracked;
   for (std::size_t i = 0; i < s.order.size(); ++i) {
     const auto [b, c] = s.order[i];

@@ -128,6 +128,8 @@ class ExactSearch : public NeighbourSearch {
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
+  void row_sums(std::size_t lane, const Scratch& s, std::uint32_t e[3]) const;
+  bool uses_tracking(const Penalty& p, const Scratch& s) const;
   void lane_stages(std::int32_t b, int l, const Scratch& s, int r, std::uint32_t& e1, std::uint32_t& e2) const;
   void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   void scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
