@@ -237,6 +237,29 @@ TEST(ExactSearch, MatchesBruteWithCoarseStepsAndClampedQueries) {
   }
 }
 
+TEST(ExactSearch, MatchesBruteWhenCandidatesLieWithinAFewSteps) {
+  const OneThread one;
+  // One outlier far out sets the steps of the integer stages and rows, so that the other
+  // candidates lie within a few steps of each other and rounding errors are a large part of
+  // every distance; queries halfway between two candidates make near-ties. The completion's
+  // bound must allow for both the member's and the query's rounding (row_bounds).
+  for (const float scale : {100.f, 300.f, 1000.f, 3000.f}) {
+    CandidateSet C = small_exemplar(3).candidates(2);
+    for (int t = 0; t < C.dim; ++t) C.features[t] = scale * (C.features[t] - 0.5f);
+    const ExactSearch exact(C);
+    const BruteForceSearch brute(C);
+    Rng rng(5);
+    for (int i = 0; i < 200; ++i) {
+      const float* a = C.feature(1 + rng.below(C.size() - 1));
+      const float* b = C.feature(1 + rng.below(C.size() - 1));
+      std::vector<float> v(C.dim);
+      for (int t = 0; t < C.dim; ++t) v[t] = 0.5f * (a[t] + b[t]);
+      const Query q = make_query(v, C.neighbourhood, std::vector<bool>(C.neighbourhood, false));
+      expect_same(exact.find(q, Penalty{}), brute.find(q, Penalty{}), "scale " + std::to_string(scale) + " query " + std::to_string(i));
+    }
+  }
+}
+
 TEST(ExactSearch, TrackedCountsGiveTheSameMatches) {
   const OneThread one;
   // As in a pass: counts rise (the matches' and random ones, so that c_min rises past the

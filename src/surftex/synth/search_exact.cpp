@@ -171,6 +171,7 @@ struct ExactSearch::Scratch {
   std::vector<std::size_t> survivors;  // lanes left after stage 2
   std::vector<std::int32_t> yq;        // the completion's rows (rp_ pairs of -2 x per rotation)
   std::uint32_t yn[3] = {0, 0, 0};     // and their sums of squares
+  double yerr[3] = {0, 0, 0};          // and their rounding errors (row_bounds), in steps
   double norm[3] = {0, 0, 0};           // |x_r - mean| of the rows (prepare_rows)
   // Masked queries (scan_masked): gm[r * gp_ + k] the groups 2 k, 2 k + 1 missing from rotation
   // r's filled row (1 in their 16-bit half); delta[r] the rows' rounding allowance; the lanes
@@ -378,11 +379,13 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
     double all = 0;
     for (const float x : pc) all = std::max(all, static_cast<double>(std::abs(x)));
     rk_ = static_cast<int>(std::min(4095.0, std::floor(std::sqrt(4294967295.0 / D) / 2) - 1));
-    rq_ = all > 0 ? all / rk_ : 1.0;
+    // A hair above all / rk_, so that every member lies strictly inside the box of +-rk_ steps
+    // (row_bounds: clamping the query is then a projection that keeps the members).
+    rq_ = all > 0 ? all / rk_ * (1 + 1e-9) : 1.0;
   }
   rp_ = ((D + 1) / 2 + kLanes - 1) / kLanes * kLanes;
   rowq_.assign(lanes * rp_, 0);
-  rn_.assign(lanes, 0);
+  rn_.assign(lanes, RowNorm{});
   headf_.assign(lanes * d1_, 0.f);
   // For masked queries (scan_cluster_masked): per member and group of three consecutive
   // features (a face's colour), the squared deviation from the mean, rounded up to gs_ steps
@@ -438,12 +441,15 @@ ExactSearch::ExactSearch(const CandidateSet& C, const ExactSearchOptions& o) : c
       const std::size_t b = lane / kLanes, l = lane % kLanes;
       std::copy(pa, pa + d1_, &headf_[lane * d1_]);
       std::uint32_t rn = 0;
+      double err = 0;
       for (int j = 0; j < D; ++j) {
         const std::int32_t x = quantise_row(pa[j]);
         put_half(rowq_[lane * rp_ + j / 2], j % 2, x);
         rn += static_cast<std::uint32_t>(x * x);
+        const double e = pa[j] / rq_ - x;
+        err += e * e;
       }
-      rn_[lane] = rn;
+      rn_[lane] = {rn, std::nextafter(static_cast<float>(std::sqrt(err) * (1 + 1e-9)), kInf)};
       for (int g = 0; g < ng_; ++g) {
         double e = 0;
         for (int t = 3 * g; t < std::min(D, 3 * g + 3); ++t) e += (f[t] - mean_[t]) * (f[t] - mean_[t]);
@@ -540,7 +546,7 @@ SearchCounters ExactSearch::counters() const {
 std::size_t ExactSearch::memory_bytes() const {
   const std::size_t floats =
       headf_.size() + res1_.size() + mu_dist_.size() + mu_.size() + mu_rad_.size() + box_.size();
-  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + gdev_.size() + rowq_.size() + rn_.size() + id_.size()) +
+  return sizeof(float) * floats + 4 * (st1_.size() + st2_.size() + gdev_.size() + rowq_.size() + 2 * rn_.size() + id_.size()) +
          2 * valid_.size() +
          sizeof(double) * (basis_.size() + mean_.size()) + sizeof(Cluster) * clusters_.size() +
          sizeof(Node) * nodes_.size();
@@ -743,9 +749,18 @@ void ExactSearch::lane_stages(std::int32_t b, int l, const Scratch& s, int r, st
   e2 = e + static_cast<std::uint32_t>(g2 * g2);
 }
 
-// The completion (scan_cluster, scan_cluster_masked): per rotation the exact integer sum
-// |U|^2 + |V_r|^2 - 2 U.V_r of lane `lane`'s row and the query's completion row (wrapping).
-void ExactSearch::row_sums(std::size_t lane, const Scratch& s, std::uint32_t e[3]) const {
+// The completion (scan_cluster, scan_cluster_masked): per rotation r a lower bound of the
+// distance |u - v_r| of lane `lane`'s coordinates u and the query row v_r. Their rows in steps
+// of rq_, U = round(u / rq_) (u lies inside the box of +-rk_ steps) and V_r = round(c(v_r /
+// rq_)), c the clamp to that box (a projection onto a convex set holding u / rq_, so it brings
+// v_r no further from it), give by the triangle inequality
+//     |u - v_r| / rq_ >= |u / rq_ - c(v_r / rq_)| >= |U - V_r| - |u / rq_ - U| - |c(v_r / rq_) - V_r|,
+// the two rounding errors measured (the member's when the index is built, rounded up; the
+// query's in prepare_rows), not their worst case sqrt(D) / 2 each: about sqrt(D / 12) each.
+// |U - V_r|^2 = |U|^2 + |V_r|^2 - 2 U.V_r is summed exactly in integers (wrapping; it is below
+// 2^32). Returns rq_ (|U - V_r| - errors)_+ per rotation.
+void ExactSearch::row_bounds(std::size_t lane, const Scratch& s, double out[3]) const {
+  std::uint32_t e[3];
   const std::int32_t* row = &rowq_[lane * rp_];
 #if defined(__AVX512BW__)
   __m512i a[3] = {_mm512_setzero_si512(), _mm512_setzero_si512(), _mm512_setzero_si512()};
@@ -753,14 +768,16 @@ void ExactSearch::row_sums(std::size_t lane, const Scratch& s, std::uint32_t e[3
     const __m512i u = _mm512_loadu_si512(row + k);
     for (int r = 0; r < 3; ++r) a[r] = dot_pairs(a[r], u, _mm512_loadu_si512(&s.yq[static_cast<std::size_t>(r) * rp_ + k]));
   }
-  for (int r = 0; r < 3; ++r) e[r] = rn_[lane] + s.yn[r] + sum_lanes(a[r]);
+  for (int r = 0; r < 3; ++r) e[r] = rn_[lane].sq + s.yn[r] + sum_lanes(a[r]);
 #else
   for (int r = 0; r < 3; ++r) {
-    e[r] = rn_[lane] + s.yn[r];
+    e[r] = rn_[lane].sq + s.yn[r];
     for (int k = 0; k < rp_; ++k)
       for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
   }
 #endif
+  for (int r = 0; r < 3; ++r)
+    out[r] = rq_ * std::max(0.0, std::sqrt(static_cast<double>(e[r])) - static_cast<double>(rn_[lane].err) - s.yerr[r]);
 }
 
 // Unmasked query, one leaf, in integers first. Stage 1 bounds each member with its first
@@ -771,8 +788,9 @@ void ExactSearch::row_sums(std::size_t lane, const Scratch& s, std::uint32_t e[3
 // |u - v| / step + sqrt(n) and E = |U - V|^2, computed exactly as |U|^2 + |V|^2 - 2 U.V in
 // wrapping 32-bit arithmetic (E < 2^32: n2 (2 kQuant)^2 < 2^32 for dims2 <= 63), rules the member
 // out at float threshold t when sqrt(E) > sqrt(t) / step + sqrt(n) (integer_threshold). The
-// members left are completed from their integer rows (all coordinates, the same bound with
-// n = dim) and evaluated with the reference's function if they can still win.
+// members left are completed from their integer rows (all coordinates, row_bounds: the
+// measured rounding errors instead of the worst case) and evaluated with the reference's
+// function if they can still win.
 void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const {
   ++s.visits;
   const Cluster& cl = clusters_[c];
@@ -850,18 +868,13 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     }
 #endif
   s.lanes += s.survivors.size();
-  // The survivors' whole distances in integers from their rows (all D coordinates, exact
-  // sums), as lower bounds rq (sqrt(E) - sqrt(D))_+ like the stages'.
+  // The survivors' whole distances from their integer rows (all D coordinates, row_bounds).
   float t = t1;
-  const double root_n = std::sqrt(static_cast<double>(dim_));
   for (const std::size_t lane : s.survivors) {
-    std::uint32_t e[3];
-    row_sums(lane, s, e);
+    double root[3];
+    row_bounds(lane, s, root);
     float dist[3];
-    for (int r = 0; r < 3; ++r) {
-      const double root = std::max(0.0, std::sqrt(static_cast<double>(e[r])) - root_n);
-      dist[r] = static_cast<float>(rq_ * rq_ * root * root * (1.0 - 1e-6));
-    }
+    for (int r = 0; r < 3; ++r) dist[r] = static_cast<float>(root[r] * root[r] * (1.0 - 1e-6));
     if (!(std::min({dist[0], dist[1], dist[2]}) <= t)) continue;
     const double before = best.penalised;
     evaluate(lane, dist, q, p, s, best);
@@ -1255,14 +1268,13 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
   // The survivors' |x_r - a| from their integer rows (all coordinates), less dev_r: a lower
   // bound of the masked distance for the reference's evaluation.
   float t = t1;
-  const double root_n = std::sqrt(static_cast<double>(dim_));
   for (const Scratch::MaskedLane& m : s.msurv) {
     const std::size_t lane = m.lane;
-    std::uint32_t e[3];
-    row_sums(lane, s, e);
+    double root[3];
+    row_bounds(lane, s, root);
     float d[3];
     for (int r = 0; r < 3; ++r) {
-      const double x = std::max(0.0, rq_ * (std::sqrt(static_cast<double>(e[r])) - root_n) - s.delta[r]);
+      const double x = std::max(0.0, root[r] - s.delta[r]);
       d[r] = static_cast<float>(std::max(0.0, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6)) * (1.0 - 1e-6));
     }
     if (!(std::min({d[0], d[1], d[2]}) <= t)) continue;
@@ -1395,11 +1407,16 @@ void ExactSearch::prepare_rows(Scratch& s) const {
     s.q2[r] = quantise(static_cast<float>(std::sqrt(t2)));
     // The completion's integer row: -2 x per coordinate, two to a pair, and |x|^2.
     s.yn[r] = 0;
+    double err = 0;
     for (int j = 0; j < D; ++j) {
-      const std::int32_t x = quantise_row(s.y[static_cast<std::size_t>(r) * rs_ + j]);
+      const double y = s.y[static_cast<std::size_t>(r) * rs_ + j];
+      const std::int32_t x = quantise_row(y);
       put_half(s.yq[static_cast<std::size_t>(r) * rp_ + j / 2], j % 2, -2 * x);
       s.yn[r] += static_cast<std::uint32_t>(x * x);
+      const double e = std::clamp(y / rq_, -static_cast<double>(rk_), static_cast<double>(rk_)) - x;
+      err += e * e;
     }
+    s.yerr[r] = std::sqrt(err) * (1 + 1e-9);
   }
 }
 

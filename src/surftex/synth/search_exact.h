@@ -128,7 +128,7 @@ class ExactSearch : public NeighbourSearch {
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
-  void row_sums(std::size_t lane, const Scratch& s, std::uint32_t e[3]) const;
+  void row_bounds(std::size_t lane, const Scratch& s, double out[3]) const;
   bool uses_tracking(const Penalty& p, const Scratch& s) const;
   void lane_stages(std::int32_t b, int l, const Scratch& s, int r, std::uint32_t& e1, std::uint32_t& e2) const;
   void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
@@ -162,7 +162,11 @@ class ExactSearch : public NeighbourSearch {
   // norms beyond d2_. valid_[b]: the block's lanes holding a candidate, one bit each.
   std::vector<float> headf_, res1_;  // headf_[lane * d1_ + j]: the first coordinates (track_counts)
   std::vector<std::int32_t> rowq_;  // rowq_[lane * rp_ + k]: coordinates 2 k, 2 k + 1 (quantise_row)
-  std::vector<std::uint32_t> rn_;   // their sums of squares
+  struct RowNorm {
+    std::uint32_t sq = 0;  // the row's sum of squares
+    float err = 0;         // |u / rq_ - U|, the row's rounding error in steps, rounded up
+  };
+  std::vector<RowNorm> rn_;
   int rp_ = 0, rk_ = 0;             // pairs per row (padded to 16); largest integer magnitude
   double rq_ = 1;                   // the rows' step
   // gdev_[(b * gp_ + g / 2) * 16 + l]: the squared deviation of group g (features 3 g, 3 g + 1,
