@@ -172,6 +172,16 @@ struct ExactSearch::Scratch {
   std::vector<std::int32_t> yq;        // the completion's rows (rp_ pairs of -2 x per rotation)
   std::uint32_t yn[3] = {0, 0, 0};     // and their sums of squares
   double yerr[3] = {0, 0, 0};          // and their rounding errors (row_bounds), in steps
+  double yerr_up[3] = {0, 0, 0};       // the same before clamping (row_bounds' upper bounds)
+  // Deferred evaluation (defer, finish_deferred): the lanes that may improve the best, with
+  // their bounds, measured at the end of the descent.
+  bool defer = false;
+  struct Contender {
+    double key;  // lower bound of its penalised distance
+    std::size_t lane;
+    float dist[3];
+  };
+  std::vector<Contender> cont;
   double norm[3] = {0, 0, 0};           // |x_r - mean| of the rows (prepare_rows)
   // Masked queries (scan_masked): gm[r * gp_ + k] the groups 2 k, 2 k + 1 missing from rotation
   // r's filled row (1 in their 16-bit half); delta[r] the rows' rounding allowance; the lanes
@@ -594,22 +604,23 @@ inline int ExactSearch::ensure_thresholds(const Penalty& p, const Match& best, S
 // cannot tie with one within it, so the reference's choice (the lowest distance, the lowest
 // rotation on ties) is unchanged whenever the candidate can win; when none is within, the
 // candidate cannot win.
+inline float ExactSearch::lane_threshold(std::int64_t a, double f, const Penalty& p, Scratch& s, const Match& best) const {
+  if (!s.prune) return kInf;
+  // The threshold of the lane's count from the table (no smaller than its own: see
+  // ensure_thresholds), without counts the one of factor 1.
+  if (p.counts) {
+    const int K = ensure_thresholds(p, best, s);
+    return s.thr[count_level(p.counts[a], p.c_min, K)];
+  }
+  return threshold_f(s.slack * best.penalised, f);
+}
+
 inline void ExactSearch::evaluate(std::size_t lane, const float dist[3], const Query& q, const Penalty& p, Scratch& s,
                                   Match& best) const {
   const std::int64_t a = id_[lane];
   if (a < 0) return;
   const double f = p.factor(static_cast<std::size_t>(a));
-  float t = kInf;
-  if (s.prune) {
-    // The threshold of the lane's count from the table (no smaller than its own: see
-    // ensure_thresholds), without counts the one of factor 1.
-    if (p.counts) {
-      const int K = ensure_thresholds(p, best, s);
-      t = s.thr[count_level(p.counts[a], p.c_min, K)];
-    } else {
-      t = threshold_f(s.slack * best.penalised, f);
-    }
-  }
+  const float t = lane_threshold(a, f, p, s, best);
   const float* row = c_->feature(static_cast<std::size_t>(a));
   float dd = kInf;
   int r = -1;
@@ -624,6 +635,59 @@ inline void ExactSearch::evaluate(std::size_t lane, const float dist[3], const Q
   if (r < 0) return;
   ++s.exact;
   consider(best, a, static_cast<double>(dd) * f, dd, r);
+}
+
+// Deferred evaluation (descend, unmasked exact queries). Lane `lane` has a rotation whose
+// lower bound dist[r] is within the threshold; evaluate measures it with the reference's
+// function, whose cost is mostly the cache miss on its feature row. When its upper bound f
+// (|U - V_r| rq_ + errors + delta)^2 (1 + 1e-4) (`upper`, row_bounds; delta and the factor
+// cover the float rounding of the coordinates and of raw_distance, as in the masked bounds)
+// is below the best so far, it is sure to improve the best: measured at once, which keeps the
+// thresholds tight. Otherwise it may not (measured at the 200k planar target's finest level,
+// 7 of the 16 evaluations per query did not): kept as a contender for finish_deferred, which
+// measures the contenders once the best is final. Leaving the best where it is only leaves
+// the thresholds higher than they could be, never too low, so no candidate that can win or tie
+// is ruled out meanwhile.
+inline void ExactSearch::defer(std::size_t lane, const float dist[3], const double upper[3], const Query& q, const Penalty& p,
+                               Scratch& s, Match& best) const {
+  const std::int64_t a = id_[lane];
+  if (a < 0) return;
+  const double f = p.factor(static_cast<std::size_t>(a));
+  const float t = lane_threshold(a, f, p, s, best);
+  float low = kInf;
+  double up = kInfD;
+  for (int r = 0; r < 3; ++r) {
+    if (!(dist[r] <= t)) continue;
+    low = std::min(low, dist[r]);
+    const double u = upper[r] + 1e-4 * (umax_ + s.norm[r]) + 1e-4;
+    up = std::min(up, u * u);
+  }
+  if (!(low <= t)) return;
+  // An infinite factor (no replacement) gives no bound.
+  const double pu = f == kInfD ? kInfD : up * f * (1 + 1e-4);
+  if (pu < best.penalised)
+    evaluate(lane, dist, q, p, s, best);
+  else
+    s.cont.push_back({static_cast<double>(low) * f, lane, {dist[0], dist[1], dist[2]}});
+}
+
+// The end of a deferred descent: the contenders measured with the reference's function in
+// increasing lower bound, each only when it can still win or tie against the best so far
+// (evaluate), their first feature rows asked for together. The reference's order (penalised
+// distance, then index) does not depend on the order of evaluation.
+void ExactSearch::finish_deferred(const Query& q, const Penalty& p, Scratch& s, Match& best) const {
+  s.defer = false;
+  std::sort(s.cont.begin(), s.cont.end(), [](const Scratch::Contender& x, const Scratch::Contender& y) {
+    return x.key < y.key || (x.key == y.key && x.lane < y.lane);
+  });
+  for (std::size_t i = 0; i < s.cont.size() && i < 4; ++i) {
+    const char* row = reinterpret_cast<const char*>(c_->feature(static_cast<std::size_t>(id_[s.cont[i].lane])));
+    for (int k = 0; k < dim_ * static_cast<int>(sizeof(float)); k += 64) __builtin_prefetch(row + k);
+  }
+  for (const Scratch::Contender& c : s.cont) {
+    if (s.prune && best.candidate >= 0 && c.key > best.penalised * (1 + 1e-3)) break;
+    evaluate(c.lane, c.dist, q, p, s, best);
+  }
 }
 
 namespace {
@@ -758,8 +822,9 @@ void ExactSearch::lane_stages(std::int32_t b, int l, const Scratch& s, int r, st
 // the two rounding errors measured (the member's when the index is built, rounded up; the
 // query's in prepare_rows), not their worst case sqrt(D) / 2 each: about sqrt(D / 12) each.
 // |U - V_r|^2 = |U|^2 + |V_r|^2 - 2 U.V_r is summed exactly in integers (wrapping; it is below
-// 2^32). Returns rq_ (|U - V_r| - errors)_+ per rotation.
-void ExactSearch::row_bounds(std::size_t lane, const Scratch& s, double out[3]) const {
+// 2^32). Returns rq_ (|U - V_r| - errors)_+ per rotation, and when `upper` is given the upper
+// bounds rq_ (|U - V_r| + errors), the query's error taken before clamping (defer).
+void ExactSearch::row_bounds(std::size_t lane, const Scratch& s, double out[3], double* upper) const {
   std::uint32_t e[3];
   const std::int32_t* row = &rowq_[lane * rp_];
 #if defined(__AVX512BW__)
@@ -776,8 +841,13 @@ void ExactSearch::row_bounds(std::size_t lane, const Scratch& s, double out[3]) 
       for (int i = 0; i < 2; ++i) e[r] += static_cast<std::uint32_t>(half(row[k], i) * half(s.yq[static_cast<std::size_t>(r) * rp_ + k], i));
   }
 #endif
-  for (int r = 0; r < 3; ++r)
-    out[r] = rq_ * std::max(0.0, std::sqrt(static_cast<double>(e[r])) - static_cast<double>(rn_[lane].err) - s.yerr[r]);
+  const double err = rn_[lane].err;
+  for (int r = 0; r < 3; ++r) {
+    const double root = std::sqrt(static_cast<double>(e[r]));
+    out[r] = rq_ * std::max(0.0, root - err - s.yerr[r]);
+    // |u - v_r| / rq_ <= |U - V_r| + |u / rq_ - U| + |v_r / rq_ - V_r|.
+    if (upper) upper[r] = rq_ * (root + err + s.yerr_up[r]) * (1 + 1e-9);
+  }
 }
 
 // Unmasked query, one leaf, in integers first. Stage 1 bounds each member with its first
@@ -871,13 +941,16 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
   // The survivors' whole distances from their integer rows (all D coordinates, row_bounds).
   float t = t1;
   for (const std::size_t lane : s.survivors) {
-    double root[3];
-    row_bounds(lane, s, root);
+    double root[3], upper[3];
+    row_bounds(lane, s, root, s.defer ? upper : nullptr);
     float dist[3];
     for (int r = 0; r < 3; ++r) dist[r] = static_cast<float>(root[r] * root[r] * (1.0 - 1e-6));
     if (!(std::min({dist[0], dist[1], dist[2]}) <= t)) continue;
     const double before = best.penalised;
-    evaluate(lane, dist, q, p, s, best);
+    if (s.defer)
+      defer(lane, dist, upper, q, p, s, best);
+    else
+      evaluate(lane, dist, q, p, s, best);
     if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
   }
 }
@@ -1271,7 +1344,7 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
   for (const Scratch::MaskedLane& m : s.msurv) {
     const std::size_t lane = m.lane;
     double root[3];
-    row_bounds(lane, s, root);
+    row_bounds(lane, s, root, nullptr);
     float d[3];
     for (int r = 0; r < 3; ++r) {
       const double x = std::max(0.0, root[r] - s.delta[r]);
@@ -1407,7 +1480,7 @@ void ExactSearch::prepare_rows(Scratch& s) const {
     s.q2[r] = quantise(static_cast<float>(std::sqrt(t2)));
     // The completion's integer row: -2 x per coordinate, two to a pair, and |x|^2.
     s.yn[r] = 0;
-    double err = 0;
+    double err = 0, err_up = 0;
     for (int j = 0; j < D; ++j) {
       const double y = s.y[static_cast<std::size_t>(r) * rs_ + j];
       const std::int32_t x = quantise_row(y);
@@ -1415,8 +1488,10 @@ void ExactSearch::prepare_rows(Scratch& s) const {
       s.yn[r] += static_cast<std::uint32_t>(x * x);
       const double e = std::clamp(y / rq_, -static_cast<double>(rk_), static_cast<double>(rk_)) - x;
       err += e * e;
+      err_up += (y / rq_ - x) * (y / rq_ - x);
     }
     s.yerr[r] = std::sqrt(err) * (1 + 1e-9);
+    s.yerr_up[r] = std::sqrt(err_up) * (1 + 1e-9);
   }
 }
 
@@ -1430,6 +1505,7 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
   const int D = dim_;
   s.exact = s.visits = s.lanes = 0;
   s.lane_counts = false;
+  s.defer = false;
   s.slack = slack;
   s.thr_best = std::numeric_limits<double>::quiet_NaN();  // never equal: refresh on first use
   // Smallest factor a candidate can have: the table's minimum (1 for penalty_table).
@@ -1450,10 +1526,16 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
     for (int r = 0; r < 3; ++r)
       for (int t = 0; t < D; ++t) s.tmp[static_cast<std::size_t>(r) * D + t] = q.rotated[static_cast<std::size_t>(r) * D + t] - mean_[t];
     prepare_rows(s);
-    if (max_leaves > 0)
+    if (max_leaves > 0) {
       limited = descend_limited(q, p, max_leaves, s, best);
-    else
+    } else {
+      // Deferred evaluation (defer) for the exact answer only: with slack < 1 (approximate) the
+      // answer depends on the order in which the best improves, which deferral changes.
+      s.defer = s.prune && slack == 1;
+      s.cont.clear();
       descend(q, p, s, best);
+      if (s.defer) finish_deferred(q, p, s, best);
+    }
   }
   n_queries_.fetch_add(1, std::memory_order_relaxed);
   if (q.has_wildcards) n_masked_.fetch_add(1, std::memory_order_relaxed);

@@ -128,7 +128,10 @@ class ExactSearch : public NeighbourSearch {
   void descend(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool descend_limited(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
   bool scan_masked(const Query& q, const Penalty& p, int max_leaves, Scratch& s, Match& best) const;
-  void row_bounds(std::size_t lane, const Scratch& s, double out[3]) const;
+  void row_bounds(std::size_t lane, const Scratch& s, double out[3], double* upper) const;
+  float lane_threshold(std::int64_t a, double f, const Penalty& p, Scratch& s, const Match& best) const;
+  void defer(std::size_t lane, const float dist[3], const double upper[3], const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+  void finish_deferred(const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   bool uses_tracking(const Penalty& p, const Scratch& s) const;
   void lane_stages(std::int32_t b, int l, const Scratch& s, int r, std::uint32_t& e1, std::uint32_t& e2) const;
   void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
