@@ -147,6 +147,47 @@ TEST(Repair, SmallComponentsDropped) {
   EXPECT_THROW(load_mesh(mesh_path("teapot_unclean.obj"), options), InvalidArgument);
 }
 
+// ---- connectivity -----------------------------------------------------------------------------
+
+TEST(Connectivity, TwinsRunBackAndTheFirstErrorInFaceOrderIsReported) {
+  // Every halfedge's twin runs back along it, is unique, and boundary halfedges have none.
+  for (const char* name : {"sphere.obj", "bunny.obj"}) {
+    const TriMesh m = load_mesh(mesh_path(name));
+    const Connectivity c(m);
+    Index boundary = 0;
+    for (Index h = 0; h < c.num_halfedges(); ++h) {
+      const Index o = c.opposite(h);
+      if (o == kNone) {
+        ++boundary;
+        continue;
+      }
+      EXPECT_EQ(c.source(o), c.target(h)) << name << " halfedge " << h;
+      EXPECT_EQ(c.target(o), c.source(h)) << name << " halfedge " << h;
+      EXPECT_EQ(c.opposite(o), h) << name << " halfedge " << h;
+    }
+    EXPECT_EQ(boundary, c.num_boundary_edges()) << name;
+    EXPECT_EQ(c.num_edges(), (c.num_halfedges() + boundary) / 2) << name;
+  }
+  // Of a degenerate face and a directed edge used twice, the one met first in face order.
+  const auto message = [](std::vector<std::array<Index, 3>> faces) {
+    TriMesh m;
+    m.positions.assign(6, Vec3{0, 0, 0});
+    m.faces = std::move(faces);
+    try {
+      Connectivity c(m);
+    } catch (const TopologyError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message({{0, 1, 2}, {0, 1, 3}, {4, 4, 5}}).find("edge 0-1 is used twice in the same direction"),
+            std::string::npos);
+  EXPECT_NE(message({{4, 4, 5}, {0, 1, 2}, {0, 1, 3}}).find("face 0 is degenerate"), std::string::npos);
+  EXPECT_NE(message({{0, 1, 2}, {3, 4, 5}, {5, 2, 2}}).find("face 2 is degenerate"), std::string::npos);
+  EXPECT_NE(message({{0, 1, 2}, {3, 4, 5}, {5, 3, 3}}).find("edge 5-3 is used twice"), std::string::npos);
+  EXPECT_NE(message({{0, 1, 2}, {2, 1, 3}, {3, 1, 2}}).find("edge 1-2 is used twice"), std::string::npos);
+}
+
 // ---- orientation ------------------------------------------------------------------------------
 
 TEST(Repair, FlippedFaceComesBackConsistent) {

@@ -2,18 +2,11 @@
 
 #include <algorithm>
 #include <string>
-#include <unordered_map>
+#include <vector>
 
 #include "surftex/core/error.h"
 
 namespace surftex {
-
-namespace {
-std::uint64_t edge_key(Index a, Index b) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(a)) << 32) |
-         static_cast<std::uint32_t>(b);
-}
-}  // namespace
 
 Connectivity::Connectivity(const TriMesh& mesh) {
   const Index nf = mesh.num_faces();
@@ -28,22 +21,49 @@ Connectivity::Connectivity(const TriMesh& mesh) {
     }
   opposite_.assign(static_cast<std::size_t>(nf) * 3, kNone);
   vertex_he_.assign(mesh.num_vertices(), kNone);
-  std::unordered_map<std::uint64_t, Index> directed;
-  directed.reserve(static_cast<std::size_t>(nf) * 3);
-  for (Index f = 0; f < nf; ++f) {
-    for (int i = 0; i < 3; ++i) {
-      const Index a = mesh.faces[f][i], b = mesh.faces[f][(i + 1) % 3];
-      if (a == b) throw TopologyError("face " + std::to_string(f) + " is degenerate (repeated vertex)");
-      auto [it, inserted] = directed.emplace(edge_key(a, b), 3 * f + i);
-      if (!inserted)
-        throw TopologyError("edge " + std::to_string(a) + "-" + std::to_string(b) +
-                            " is used twice in the same direction (non-manifold or inconsistent orientation)");
-    }
+  // Halfedge h = 3 f + i runs from source_[h] to target(h). The outgoing halfedges of every
+  // vertex, in increasing order (a counting sort by source; linear, where a hash map of the
+  // directed edges spent seconds on a million faces): a halfedge's twin is the one among its
+  // target's outgoing halfedges that runs back, a repeat of a directed edge the one among its
+  // source's.
+  const Index nh = 3 * nf;
+  const auto target = [&](Index h) { return source_[he_next(h)]; };
+  std::vector<Index> first(static_cast<std::size_t>(mesh.num_vertices()) + 1, 0), out(static_cast<std::size_t>(nh));
+  for (Index h = 0; h < nh; ++h) ++first[source_[h] + 1];
+  for (Index v = 0; v < mesh.num_vertices(); ++v) first[v + 1] += first[v];
+  {
+    std::vector<Index> fill(first.begin(), first.end() - 1);
+    for (Index h = 0; h < nh; ++h) out[fill[source_[h]]++] = h;
   }
-  for (const auto& [key, h] : directed) {
-    const Index a = static_cast<Index>(key >> 32), b = static_cast<Index>(key & 0xffffffffu);
-    auto it = directed.find(edge_key(b, a));
-    if (it != directed.end()) opposite_[h] = it->second;
+  // The first halfedge in face order that is degenerate or repeats an earlier directed edge
+  // is the one reported (as the hash map's insertion in that order found it).
+  Index bad = nh;
+  bool degenerate = false;
+  for (Index h = 0; h < nh && h < bad; ++h)
+    if (source_[h] == target(h)) {
+      bad = h;
+      degenerate = true;
+    }
+  for (Index a = 0; a < mesh.num_vertices(); ++a)
+    for (Index i = first[a]; i < first[a + 1]; ++i)
+      for (Index j = first[a]; j < i; ++j)
+        if (target(out[j]) == target(out[i]) && out[i] < bad && source_[out[i]] != target(out[i])) {
+          bad = out[i];
+          degenerate = false;
+        }
+  if (bad < nh) {
+    const Index f = bad / 3;
+    if (degenerate) throw TopologyError("face " + std::to_string(f) + " is degenerate (repeated vertex)");
+    throw TopologyError("edge " + std::to_string(source_[bad]) + "-" + std::to_string(target(bad)) +
+                        " is used twice in the same direction (non-manifold or inconsistent orientation)");
+  }
+  for (Index h = 0; h < nh; ++h) {
+    const Index a = source_[h], b = target(h);
+    for (Index i = first[b]; i < first[b + 1]; ++i)
+      if (target(out[i]) == a) {
+        opposite_[h] = out[i];
+        break;
+      }
   }
   num_edges_ = 0;
   num_boundary_edges_ = 0;
