@@ -19,10 +19,12 @@
 // members are bounded with the first `dims` coordinates (stage 1) and `dims2` (stage 2), in
 // exact integer arithmetic with a rounding allowance (scan_cluster: a member is ruled out
 // only when its float bound is), the survivors' distances completed from their rows (in
-// integers too: a lower bound within a few steps of the distance), and the ones that can
-// still win evaluated with
+// integers too: a lower bound within a few steps of the distance, less the member's and the
+// query's measured rounding errors), and the ones that can still win evaluated with
 // best_rotation / raw_distance, the reference's own function on the reference's own feature
-// rows, so that the chosen distances are bit-identical. A member is dropped when its bound times its own penalty factor
+// rows, so that the chosen distances are bit-identical. An unmasked exact query evaluates at
+// once only the survivors sure to improve the best (their upper bound is below it); the others
+// wait for the end of the descent and are evaluated then if they can still win. A member is dropped when its bound times its own penalty factor
 // exceeds the best penalised distance found, a node when its bound times the table's smallest
 // factor does (factors only scale distances up). Every test is conservative: a bound b rules
 // out factor f only if sqrt(b) > sqrt(best / (f (1 - 1e-4))) + 1e-4, margins far above the
