@@ -796,6 +796,72 @@ inline float ExactSearch::box_bound(const float* b, float res_lo, float res_hi, 
   return best;
 }
 
+// descend's bounds of the children c[0], c[1] of a node: box_bound of their boxes (all) and,
+// when tracked, of their low boxes (low; else +inf). With 16 coordinates under AVX-512 the
+// twelve box-and-rotation sums are reduced together (three four-way reductions instead of
+// twelve), a float sum in another order: a lower bound like box_bound's, within the margins.
+void ExactSearch::child_bounds(const std::int32_t c[2], bool tracked, const Scratch& s, float all[2], float low[2]) const {
+#if defined(__AVX512F__)
+  if (hs_ == kLanes) {
+    const float* box[4];
+    float lo[4], hi[4];
+    for (int i = 0; i < 2; ++i) {
+      const std::size_t n = static_cast<std::size_t>(c[i]);
+      box[i] = &box_[n * 2 * hs_];
+      lo[i] = nodes_[n].res_lo;
+      hi[i] = nodes_[n].res_hi;
+      box[2 + i] = tracked ? &low_box_[n * 2 * hs_] : box[i];
+      lo[2 + i] = tracked ? low_res_[2 * n] : lo[i];
+      hi[2 + i] = tracked ? low_res_[2 * n + 1] : hi[i];
+    }
+    __m512 acc[12];
+    for (int b = 0; b < 4; ++b) {
+      const __m512 bl = _mm512_loadu_ps(box[b]), bh = _mm512_loadu_ps(box[b] + hs_);
+      for (int r = 0; r < 3; ++r) {
+        const __m512 y = _mm512_loadu_ps(&s.yh[static_cast<std::size_t>(r) * hs_]);
+        // (maskz forms with every lane: GCC 12 warns about the undefined source of the plain one.)
+        const __m512 e = _mm512_maskz_max_ps(0xFFFF, _mm512_maskz_max_ps(0xFFFF, _mm512_sub_ps(bl, y), _mm512_sub_ps(y, bh)),
+                                             _mm512_setzero_ps());
+        acc[3 * b + r] = _mm512_mul_ps(e, e);
+      }
+    }
+    // Four sums at a time: halves of 256 bits, then of 128, then within each 128-bit lane.
+    float sum[12];
+    for (int k = 0; k < 12; k += 4) {
+      const __m512 u = _mm512_add_ps(_mm512_maskz_shuffle_f32x4(0xFFFF, acc[k], acc[k + 1], 0x44),
+                                     _mm512_maskz_shuffle_f32x4(0xFFFF, acc[k], acc[k + 1], 0xEE));
+      const __m512 w = _mm512_add_ps(_mm512_maskz_shuffle_f32x4(0xFFFF, acc[k + 2], acc[k + 3], 0x44),
+                                     _mm512_maskz_shuffle_f32x4(0xFFFF, acc[k + 2], acc[k + 3], 0xEE));
+      __m512 x = _mm512_add_ps(_mm512_maskz_shuffle_f32x4(0xFFFF, u, w, 0x88),
+                               _mm512_maskz_shuffle_f32x4(0xFFFF, u, w, 0xDD));
+      x = _mm512_add_ps(x, _mm512_maskz_permute_ps(0xFFFF, x, 0x4E));
+      x = _mm512_add_ps(x, _mm512_maskz_permute_ps(0xFFFF, x, 0xB1));
+      alignas(64) float t[16];
+      _mm512_store_ps(t, x);
+      for (int i = 0; i < 4; ++i) sum[k + i] = t[4 * i];
+    }
+    float out[4];
+    for (int b = 0; b < 4; ++b) {
+      out[b] = kInf;
+      for (int r = 0; r < 3; ++r) {
+        const float g = std::max(0.f, std::max(lo[b] - s.res1[r], s.res1[r] - hi[b]));
+        out[b] = std::min(out[b], sum[3 * b + r] + g * g);
+      }
+    }
+    for (int i = 0; i < 2; ++i) {
+      all[i] = out[i];
+      low[i] = tracked ? out[2 + i] : kInf;
+    }
+    return;
+  }
+#endif
+  for (int i = 0; i < 2; ++i) {
+    const std::size_t n = static_cast<std::size_t>(c[i]);
+    all[i] = node_bound(c[i], s);
+    low[i] = tracked ? box_bound(&low_box_[n * 2 * hs_], low_res_[2 * n], low_res_[2 * n + 1], s) : kInf;
+  }
+}
+
 // The scalar form of the integer stages (scan_cluster): lane l of block b at rotation r, the
 // stage-1 sum with its gap (e1) and the stage-2 sum with its gap (e2), wrapping like the vectors.
 void ExactSearch::lane_stages(std::int32_t b, int l, const Scratch& s, int r, std::uint32_t& e1, std::uint32_t& e2) const {
@@ -1163,13 +1229,10 @@ void ExactSearch::descend(const Query& q, const Penalty& p, Scratch& s, Match& b
       continue;
     }
     Scratch::Entry ch[2];
-    for (int i = 0; i < 2; ++i) {
-      const std::int32_t c = i == 0 ? e.node + 1 : nd.second;
-      ch[i] = {node_bound(c, s), kInf, c, 0.f};
-      if (tracked)
-        ch[i].low = box_bound(&low_box_[static_cast<std::size_t>(c) * 2 * hs_], low_res_[2 * c], low_res_[2 * c + 1], s);
-      ch[i].key = std::min(ch[i].low, ch[i].all);
-    }
+    const std::int32_t cs[2] = {e.node + 1, nd.second};
+    float all[2], low[2];
+    child_bounds(cs, tracked, s, all, low);
+    for (int i = 0; i < 2; ++i) ch[i] = {all[i], low[i], cs[i], std::min(all[i], low[i])};
     // Push the farther child first so that the nearer one is taken next; ask for the data
     // of a leaf about to be scanned.
     if (ch[1].key < ch[0].key) std::swap(ch[0], ch[1]);

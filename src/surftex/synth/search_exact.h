@@ -119,6 +119,7 @@ class ExactSearch : public NeighbourSearch {
   void prepare_rows(Scratch& s) const;
   float node_bound(std::int32_t n, const Scratch& s) const;
   float box_bound(const float* box, float res_lo, float res_hi, const Scratch& s) const;
+  void child_bounds(const std::int32_t c[2], bool tracked, const Scratch& s, float all[2], float low[2]) const;
   void prefetch_leaf(int c) const;
   void prefetch_masked(int c) const;
   void track_node(std::size_t i, const std::uint32_t* counts) const;
