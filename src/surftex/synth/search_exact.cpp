@@ -684,10 +684,9 @@ void ExactSearch::finish_deferred(const Query& q, const Penalty& p, Scratch& s, 
     const char* row = reinterpret_cast<const char*>(c_->feature(static_cast<std::size_t>(id_[s.cont[i].lane])));
     for (int k = 0; k < dim_ * static_cast<int>(sizeof(float)); k += 64) __builtin_prefetch(row + k);
   }
-  for (const Scratch::Contender& c : s.cont) {
-    if (s.prune && best.candidate >= 0 && c.key > best.penalised * (1 + 1e-3)) break;
-    evaluate(c.lane, c.dist, q, p, s, best);
-  }
+  // No early stop on the keys: only evaluate's thresholds carry the margins (an absolute one
+  // among them) that make "cannot win or tie" safe near distance 0.
+  for (const Scratch::Contender& c : s.cont) evaluate(c.lane, c.dist, q, p, s, best);
 }
 
 namespace {
