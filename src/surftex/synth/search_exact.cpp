@@ -620,7 +620,12 @@ inline void ExactSearch::evaluate(std::size_t lane, const float dist[3], const Q
   const std::int64_t a = id_[lane];
   if (a < 0) return;
   const double f = p.factor(static_cast<std::size_t>(a));
-  const float t = lane_threshold(a, f, p, s, best);
+  measure_lane(a, f, lane_threshold(a, f, p, s, best), dist, q, s, best);
+}
+
+// evaluate's measurement of candidate a (factor f, threshold t: lane_threshold).
+inline void ExactSearch::measure_lane(std::int64_t a, double f, float t, const float dist[3], const Query& q, Scratch& s,
+                                      Match& best) const {
   const float* row = c_->feature(static_cast<std::size_t>(a));
   float dd = kInf;
   int r = -1;
@@ -666,7 +671,7 @@ inline void ExactSearch::defer(std::size_t lane, const float dist[3], const doub
   // An infinite factor (no replacement) gives no bound.
   const double pu = f == kInfD ? kInfD : up * f * (1 + 1e-4);
   if (pu < best.penalised)
-    evaluate(lane, dist, q, p, s, best);
+    measure_lane(a, f, t, dist, q, s, best);
   else
     s.cont.push_back({static_cast<double>(low) * f, lane, {dist[0], dist[1], dist[2]}});
 }

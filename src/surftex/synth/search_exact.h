@@ -140,6 +140,7 @@ class ExactSearch : public NeighbourSearch {
   void scan_cluster(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   void scan_cluster_masked(int c, const Query& q, const Penalty& p, Scratch& s, Match& best) const;
   void evaluate(std::size_t lane, const float dist[3], const Query& q, const Penalty& p, Scratch& s, Match& best) const;
+  void measure_lane(std::int64_t a, double f, float t, const float dist[3], const Query& q, Scratch& s, Match& best) const;
 
   const CandidateSet* c_;
   std::size_t n_ = 0;
