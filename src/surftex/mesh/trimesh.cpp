@@ -22,10 +22,11 @@ Connectivity::Connectivity(const TriMesh& mesh) {
   opposite_.assign(static_cast<std::size_t>(nf) * 3, kNone);
   vertex_he_.assign(mesh.num_vertices(), kNone);
   // Halfedge h = 3 f + i runs from source_[h] to target(h). The outgoing halfedges of every
-  // vertex, in increasing order (a counting sort by source; linear, where a hash map of the
-  // directed edges spent seconds on a million faces): a halfedge's twin is the one among its
-  // target's outgoing halfedges that runs back, a repeat of a directed edge the one among its
-  // source's.
+  // vertex, sorted by target and then index (a counting sort by source, then each vertex's own
+  // few; a hash map of the directed edges spent seconds on a million faces, and sorting keeps a
+  // vertex of very high valence, such as a fan's centre, from costing its valence squared): a
+  // repeat of a directed edge sits next to its first use in its source's list, a halfedge's
+  // twin is the one in its target's list that runs back.
   const Index nh = 3 * nf;
   const auto target = [&](Index h) { return source_[he_next(h)]; };
   std::vector<Index> first(static_cast<std::size_t>(mesh.num_vertices()) + 1, 0), out(static_cast<std::size_t>(nh));
@@ -35,22 +36,26 @@ Connectivity::Connectivity(const TriMesh& mesh) {
     std::vector<Index> fill(first.begin(), first.end() - 1);
     for (Index h = 0; h < nh; ++h) out[fill[source_[h]]++] = h;
   }
+  const auto by_target = [&](Index x, Index y) { return target(x) < target(y) || (target(x) == target(y) && x < y); };
+  for (Index v = 0; v < mesh.num_vertices(); ++v) std::sort(out.begin() + first[v], out.begin() + first[v + 1], by_target);
   // The first halfedge in face order that is degenerate or repeats an earlier directed edge
   // is the one reported (as the hash map's insertion in that order found it).
   Index bad = nh;
   bool degenerate = false;
-  for (Index h = 0; h < nh && h < bad; ++h)
+  for (Index h = 0; h < nh; ++h)
     if (source_[h] == target(h)) {
       bad = h;
       degenerate = true;
+      break;
     }
-  for (Index a = 0; a < mesh.num_vertices(); ++a)
-    for (Index i = first[a]; i < first[a + 1]; ++i)
-      for (Index j = first[a]; j < i; ++j)
-        if (target(out[j]) == target(out[i]) && out[i] < bad && source_[out[i]] != target(out[i])) {
-          bad = out[i];
-          degenerate = false;
-        }
+  for (Index v = 0; v < mesh.num_vertices(); ++v)
+    for (Index i = first[v] + 1; i < first[v + 1]; ++i) {
+      const Index h = out[i];
+      if (target(out[i - 1]) == target(h) && source_[h] != target(h) && h < bad) {
+        bad = h;
+        degenerate = false;
+      }
+    }
   if (bad < nh) {
     const Index f = bad / 3;
     if (degenerate) throw TopologyError("face " + std::to_string(f) + " is degenerate (repeated vertex)");
@@ -59,11 +64,9 @@ Connectivity::Connectivity(const TriMesh& mesh) {
   }
   for (Index h = 0; h < nh; ++h) {
     const Index a = source_[h], b = target(h);
-    for (Index i = first[b]; i < first[b + 1]; ++i)
-      if (target(out[i]) == a) {
-        opposite_[h] = out[i];
-        break;
-      }
+    const auto end = out.begin() + first[b + 1];
+    const auto it = std::lower_bound(out.begin() + first[b], end, a, [&](Index x, Index value) { return target(x) < value; });
+    if (it != end && target(*it) == a) opposite_[h] = *it;
   }
   num_edges_ = 0;
   num_boundary_edges_ = 0;
