@@ -168,6 +168,18 @@ TEST(Connectivity, TwinsRunBackAndTheFirstErrorInFaceOrderIsReported) {
     EXPECT_EQ(boundary, c.num_boundary_edges()) << name;
     EXPECT_EQ(c.num_edges(), (c.num_halfedges() + boundary) / 2) << name;
   }
+  // A fan: one vertex with a thousand faces around it, the rim a boundary.
+  {
+    const int n = 1000;
+    TriMesh m;
+    m.positions.assign(n + 1, Vec3{0, 0, 0});
+    for (int i = 0; i < n; ++i) m.faces.push_back({0, Index(1 + i), Index(1 + (i + 1) % n)});
+    const Connectivity c(m);
+    EXPECT_EQ(c.valence(0), n);
+    EXPECT_FALSE(c.is_boundary_vertex(0));
+    EXPECT_EQ(c.num_boundary_edges(), n);
+    EXPECT_EQ(c.num_edges(), 2 * n);
+  }
   // Of a degenerate face and a directed edge used twice, the one met first in face order.
   const auto message = [](std::vector<std::array<Index, 3>> faces) {
     TriMesh m;
