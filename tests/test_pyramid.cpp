@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <omp.h>
 
 #include "surftex/core/rng.h"
 #include "surftex/exemplar/exemplar.h"
@@ -119,6 +120,66 @@ TEST(Pyramid, KernelRowsFollowSection45) {
   Index within = 0;
   for (Index j = 0; j < L.num_faces(); ++j) within += distance(L.centroid[interior], L.centroid[j]) <= 3 * L.sigma;
   EXPECT_EQ(K.offset[interior + 1] - K.offset[interior], within);
+}
+
+namespace {
+// The kernel as Eq. 5-6 read plainly: breadth-first from each face over edge adjacency while
+// d_ij <= radius, the row sorted by index (the code build_kernel had before its two-pass form).
+Kernel plain_kernel(const HierarchyLevel& L, double support_sigmas) {
+  const Index nf = L.num_faces();
+  Kernel K;
+  K.support_sigmas = support_sigmas;
+  K.offset.assign(nf + 1, 0);
+  std::vector<Index> stamp(nf, kNone), queue;
+  for (Index i = 0; i < nf; ++i) {
+    queue.assign(1, i);
+    stamp[i] = i;
+    for (std::size_t q = 0; q < queue.size(); ++q)
+      for (int e = 0; e < 3; ++e) {
+        const Index g = L.conn.across(3 * queue[q] + e);
+        if (g == kNone || stamp[g] == i) continue;
+        stamp[g] = i;
+        if (distance(L.centroid[i], L.centroid[g]) <= support_sigmas * L.sigma) queue.push_back(g);
+      }
+    std::sort(queue.begin(), queue.end());
+    for (const Index j : queue) {
+      const double d = distance(L.centroid[i], L.centroid[j]) / L.sigma;
+      K.index.push_back(j);
+      K.weight.push_back(static_cast<float>(std::exp(-0.5 * d * d) * L.area[j]));
+    }
+    K.offset[i + 1] = static_cast<std::int64_t>(K.index.size());
+  }
+  return K;
+}
+
+void expect_same_kernel(const Kernel& a, const Kernel& b) {
+  ASSERT_EQ(a.offset, b.offset);
+  ASSERT_EQ(a.index, b.index);
+  ASSERT_EQ(a.weight, b.weight);  // bit for bit: no NaN here
+}
+}  // namespace
+
+TEST(Pyramid, KernelIsThePlainSearchBitForBitOnAnyThreadCount) {
+  // A mesh with boundaries (40,768 faces) and a closed one (6,480); supports from a single face
+  // to rows of ~800 on the sphere (past the size where build_kernel sorts instead of ranking).
+  const FaceHierarchy holes = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/mech_holes.obj")), 2,
+                                                       SubdivisionRule::kButterfly);
+  const FaceHierarchy sphere = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/sphere.obj")), 2,
+                                                        SubdivisionRule::kButterfly);
+  const int threads = omp_get_max_threads();
+  for (const FaceHierarchy* h : {&holes, &sphere})
+    for (const double support : {0.25, 1.0, 3.0, 12.0}) {
+      if (h == &holes && support > 3) continue;
+      SCOPED_TRACE(testing::Message() << (h == &holes ? "mech_holes" : "sphere") << ", support " << support);
+      const HierarchyLevel& L = h->finest();
+      const Kernel ref = plain_kernel(L, support);
+      if (support > 3) EXPECT_GT(ref.offset[1] - ref.offset[0], 256);
+      omp_set_num_threads(1);
+      expect_same_kernel(build_kernel(L, support), ref);
+      omp_set_num_threads(3);
+      expect_same_kernel(build_kernel(L, support), ref);
+      omp_set_num_threads(threads);
+    }
 }
 
 TEST(Pyramid, ProjectFeedsWhiteChildrenOnly) {
