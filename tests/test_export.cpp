@@ -220,7 +220,7 @@ TEST(Glb, StructureAccessorsAndColours) {
   EXPECT_EQ(j["nodes"][0]["mesh"], 0);
   EXPECT_EQ(j["scenes"][j["scene"].get<int>()]["nodes"][0], 0);
   const auto& material = j["materials"][0];
-  EXPECT_EQ(material.value("doubleSided", false), false);
+  EXPECT_EQ(material.value("doubleSided", false), false);  // closed: only its outside shows
   EXPECT_DOUBLE_EQ(material["pbrMetallicRoughness"]["metallicFactor"].get<double>(), 0.0);
   EXPECT_NEAR(material["pbrMetallicRoughness"]["roughnessFactor"].get<double>(), 0.8, 1e-9);
 
@@ -289,6 +289,17 @@ TEST(Glb, StructureAccessorsAndColours) {
   EXPECT_TRUE(err.empty()) << err;
   EXPECT_TRUE(warn.empty()) << warn;
   ASSERT_EQ(model.meshes.size(), 1u);
+}
+
+TEST(Glb, OpenSurfacesAreDoubleSided) {
+  // Through the 4 holes of the CAD part its inside shows: culling it would leave gaps.
+  const TriMesh open = read_obj(shared_mesh("mech_holes.obj"));
+  TempDir dir;
+  const std::string path = dir.file("holes.glb");
+  write_glb(path, open, varied_colours(open));
+  const std::string b = read_bytes(path);
+  const nlohmann::json j = nlohmann::json::parse(b.substr(20, u32_at(b, 12)));
+  EXPECT_EQ(j["materials"][0].value("doubleSided", false), true);
 }
 
 TEST(Glb, MidGreyIsDecodedToLinear) {

@@ -15,6 +15,21 @@
 namespace surftex {
 namespace {
 
+// Decision: an open surface (one with a boundary edge) is double-sided, since through its holes
+// a viewer sees its inside, which single-sided rendering culls (the far wall of a drilled CAD part
+// vanished in glTF viewers); a closed one stays single-sided: only its outside can be seen, and
+// culling halves the work. A mesh Connectivity rejects (non-manifold) is double-sided too.
+bool has_boundary(const TriMesh& mesh) {
+  try {
+    const Connectivity conn(mesh);
+    for (Index h = 0; h < 3 * mesh.num_faces(); ++h)
+      if (conn.across(h) == kNone) return true;
+    return false;
+  } catch (const TopologyError&) {
+    return true;
+  }
+}
+
 // Input is checked once here, before any byte is written.
 void check_mesh(const char* what, const TriMesh& mesh, const FaceColours& colours) {
   if (colours.size() != mesh.faces.size()) {
@@ -172,7 +187,7 @@ void write_glb(const std::string& path, const TriMesh& mesh, const FaceColours& 
   material.name = "surftex";
   material.pbrMetallicRoughness.metallicFactor = 0.0;
   material.pbrMetallicRoughness.roughnessFactor = 0.8;
-  material.doubleSided = false;
+  material.doubleSided = has_boundary(mesh);
   model.materials.push_back(material);
 
   tinygltf::Mesh gmesh;

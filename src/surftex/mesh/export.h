@@ -32,7 +32,8 @@ FaceColours to_face_colours(const FaceSignal& signal);
 void write_ply(const std::string& path, const TriMesh& mesh, const FaceColours& face_colours);
 
 /// Writes `mesh` as glTF 2.0 binary (.glb) through tinygltf: one scene, one node, one mesh with
-/// one triangle primitive, and one material (metallic 0, roughness 0.8, single-sided).
+/// one triangle primitive, and one material (metallic 0, roughness 0.8; double-sided when the
+/// mesh has a boundary, whose holes show its inside, single-sided when it is closed).
 /// Faces are unwelded (three vertices per face, no index buffer) so that the colour and the
 /// normal stay constant over each face. Attributes, all float: POSITION (with min/max),
 /// NORMAL (the flat face normal; +Z for a degenerate face, which has none), and COLOR_0 (VEC3).
