@@ -60,6 +60,12 @@ struct Expected {
   Index loops, components;
 };
 
+// What gtest prints for a parameter (its default is the struct's bytes).
+void PrintTo(const Expected& e, std::ostream* os) {
+  *os << e.file << " (V " << e.v << ", F " << e.f << ", genus " << e.genus << ", " << e.loops << " loops, "
+      << e.components << " components)";
+}
+
 class DataMeshes : public ::testing::TestWithParam<Expected> {};
 
 TEST_P(DataMeshes, LoadsWithStatedTopology) {
