@@ -21,10 +21,7 @@ namespace {
 // culling halves the work. A mesh Connectivity rejects (non-manifold) is double-sided too.
 bool has_boundary(const TriMesh& mesh) {
   try {
-    const Connectivity conn(mesh);
-    for (Index h = 0; h < 3 * mesh.num_faces(); ++h)
-      if (conn.across(h) == kNone) return true;
-    return false;
+    return Connectivity(mesh).num_boundary_edges() > 0;
   } catch (const TopologyError&) {
     return true;
   }
