@@ -88,7 +88,7 @@ Kernel build_kernel(const HierarchyLevel& L, double support_sigmas) {
       const Vec3 ci = nd[i].centroid;
       visited[i] = i;
       qi[0] = i;
-      qd[0] = dot(ci - ci, ci - ci);
+      qd[0] = 0.0;  // the face itself
       std::size_t n = 1;
       for (std::size_t q = 0; q < n; ++q) {
         if (n + 3 + kLanes > queue.size()) {  // room for this face's neighbours and the pad
