@@ -484,20 +484,21 @@ TEST(SearchSynthesis, ApproxGivesAValidTexture) {
 
 TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
   // A pass with a tiny search set (many conflicts and equal counts): 2 threads, batches of
-  // 32, against the definition run on one thread.
+  // 32, against the same on one thread and against the definition (no read sets: the
+  // sequential loop, one face after the other).
   const Exemplar& ex = small_exemplar(3);
   const CandidateSet& C = ex.candidates(0);
   const FaceHierarchy plane = plane_target(96, 1);
   const HierarchyLevel& L = plane.level(0);
   const Neighbourhoods N = build_neighbourhoods(L.conn, L.num_faces(), 12);
   EXPECT_EQ(speculative_batch_size(L.num_faces()), 32);
-  auto pass = [&](int threads, PassStats* st) {
+  auto pass = [&](int threads, PassStats* st, bool sequential = false) {
     FaceSignal G(L.num_faces());
     Rng rng(9);
     for (RGB& v : G) v = C.refs.empty() ? RGB{} : ex.value(0, C.refs[rng.below(C.size())]);
     std::vector<std::int64_t> choice(L.num_faces(), -1);
     MatchingPass mp;
-    mp.reads = &N;
+    mp.reads = sequential ? nullptr : &N;
     mp.build_query = [&](Index f, Query& q) {
       std::vector<float> v(C.dim, 0.f);
       std::vector<bool> missing(12, false);
@@ -528,6 +529,11 @@ TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
   PassStats st;
   const auto two = pass(2, &st);
   EXPECT_EQ(pass(1, nullptr), two);
+  EXPECT_EQ(pass(1, nullptr, true), two);
   EXPECT_EQ(st.faces, L.num_faces());
-  EXPECT_GT(st.researched, 0);  // some speculation failed and was redone
+  EXPECT_GT(st.researched, 0);  // some speculation failed and was redone,
+  EXPECT_GT(st.ahead, 0);       // some of it ahead of its turn,
+  EXPECT_GT(st.ahead_kept, 0);  // and some of that kept
+  EXPECT_LE(st.ahead_kept, st.ahead);
+  EXPECT_LT(st.ahead, st.researched);
 }

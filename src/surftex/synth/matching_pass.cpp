@@ -73,40 +73,57 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     return;
   }
 
-  // Speculative batches. Faces order[s..e) are searched in parallel against the state left by
-  // order[0..s), then committed in order. The result of face f = order[i] stays the sequential
-  // one when
-  //   (a) no face committed earlier in the batch is in f's read set, so f's query is the one
+  // Speculative batches. Positions in `order` are the pass's clock: a result has snapshot t
+  // when it was searched against the state left by order[0..t). Faces order[s..e) are searched
+  // in parallel against the state left by order[0..s) (snapshot s), then committed in order.
+  // The result of face f = order[i], snapshot t, stays the sequential one when
+  //   (a) no face committed at a position >= t is in f's read set, so f's query is the one
   //       the sequential pass builds (a commit of g changes the value of g only);
-  //   (b) c_min is the one the batch started with; and
-  //   (c) the count of f's chosen candidate j was not raised earlier in the batch.
+  //   (b) c_min did not change at a position >= t; and
+  //   (c) the count of f's chosen candidate j was not raised at a position >= t.
   // Proof that (a)-(c) suffice: the speculative choice j minimised (penalised, index) over all
-  // candidates with the counts at the start of the batch. Since then only counts of candidates
-  // other than j rose (c), and with c_min unchanged (b) a higher count means the same or a
-  // larger factor (the table is non-decreasing), so every other candidate's penalised
-  // distance, its raw distance being unchanged (a), stayed or grew, while j's stayed the same.
-  // j is still the strict minimum of (penalised, index): the sequential pass chooses it too,
-  // at the same rotation (the rotation depends on the query alone). Faces that fail a check
-  // are searched again at commit time against the current state, which is then exactly the
-  // sequential one. With an exact search (brute, exact) the output therefore depends neither
-  // on the batch size nor on the number of threads. The approximate search's answer is not a
-  // minimum over all candidates, so the proof does not hold for it; the output is then defined
-  // by these batches, whose size depends on n alone and whose checks do not depend on the
-  // threads: it still does not depend on their number.
+  // candidates with the counts at snapshot t. Since then only counts of candidates other than
+  // j rose (c), and with c_min unchanged (b) a higher count means the same or a larger factor
+  // (the table is non-decreasing), so every other candidate's penalised distance, its raw
+  // distance being unchanged (a), stayed or grew, while j's stayed the same. j is still the
+  // strict minimum of (penalised, index): the sequential pass chooses it too, at the same
+  // rotation (the rotation depends on the query alone).
+  //
+  // A face that fails a check is searched again at its turn, against the current state
+  // (snapshot i: then exactly the sequential answer). So that the other threads do not wait,
+  // the next faces of the batch whose results have already failed a check (a failed check
+  // stays failed; each of them would be searched again at its turn anyway) are searched with
+  // it, kResearchGroup in all, against the same state; their new results have snapshot i and
+  // are checked again at their turn like any other (measured on the 1M-face bunny: 98% pass).
+  // Faces that read a face of the group are left out of it: the earlier one's commit would
+  // fail their check for sure.
+  //
+  // With an exact search (brute, exact) the output therefore depends neither on the batch
+  // size nor on the group size nor on the number of threads. The approximate search's answer
+  // is not a minimum over all candidates, so the proof does not hold for it; the output is
+  // then defined by these batches and groups, whose sizes depend on n alone and whose checks
+  // do not depend on the threads: it still does not depend on their number.
+  //
+  // Decision: groups of 8 (4 searches per thread on this 2-core machine). On the 1M-face
+  // bunny's finest level 9.3% of the faces fail a check (mostly (c): late in a round of the
+  // counts many faces of a batch want the same few least-used candidates); searched one at a
+  // time, on one thread, they took 10 s of its 55 s.
+  constexpr int kResearchGroup = 8;
   const std::int64_t B = speculative_batch_size(n);
   const Index nf = pass.reads->num_faces();
-  std::vector<std::int64_t> face_batch(static_cast<std::size_t>(nf), -1);  // batch that committed the face
-  std::vector<std::int64_t> cand_batch(usage.counts().size(), -1);         // batch that raised the count
+  std::vector<std::int64_t> face_time(static_cast<std::size_t>(nf), -1);  // position of the face's commit
+  std::vector<std::int64_t> cand_time(usage.counts().size(), -1);        // position of the count's last rise
+  std::int64_t cmin_time = -1;                                            // position of c_min's last rise
   std::vector<Query> queries(static_cast<std::size_t>(B));
   std::vector<Match> found(static_cast<std::size_t>(B));
+  std::vector<std::int64_t> snapshot(static_cast<std::size_t>(B));
   std::vector<std::pair<float, std::int32_t>> key(static_cast<std::size_t>(B));
-  Query q;
+  std::vector<std::int64_t> group;
   const int size = pass.reads->size;
   const Tracking tracking(search, usage);
-  for (std::int64_t s = 0, batch = 0; s < n; s += B, ++batch) {
+  for (std::int64_t s = 0; s < n; s += B) {
     const std::int64_t e = std::min(n, s + B);
     const Penalty p0 = usage.penalty();
-    const std::uint32_t c_min0 = usage.c_min();
     const std::int64_t nb = e - s;
     #pragma omp parallel for schedule(static)
     for (std::int64_t i = 0; i < nb; ++i) {
@@ -116,6 +133,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
       for (int t = 0; t < qi.dim; ++t) sum += qi.rotated[t];
       key[static_cast<std::size_t>(i)] = {qi.has_wildcards ? -std::numeric_limits<float>::infinity() : sum,
                                           static_cast<std::int32_t>(i)};
+      snapshot[static_cast<std::size_t>(i)] = s;
     }
     // The queries with wild cards first (several times the work of the others: taken last,
     // one of them kept the other thread waiting), then similar queries (by their mean value,
@@ -127,23 +145,50 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
       const std::size_t i = static_cast<std::size_t>(key[static_cast<std::size_t>(j)].second);
       found[i] = search.find(queries[i], p0);
     }
+    // Checks (a)-(c) for the result of position i.
+    auto still_valid = [&](std::int64_t i) {
+      const std::int64_t t0 = snapshot[static_cast<std::size_t>(i - s)];
+      const Match& m = found[static_cast<std::size_t>(i - s)];
+      if (cmin_time >= t0 || m.candidate < 0 || cand_time[static_cast<std::size_t>(m.candidate)] >= t0) return false;
+      const Index* rd = pass.reads->of(order[i]);
+      for (int t = 0; t < size; ++t)
+        if (rd[t] != kNone && face_time[rd[t]] >= t0) return false;
+      return true;
+    };
+    auto reads_group = [&](std::int64_t j) {
+      const Index* rd = pass.reads->of(order[j]);
+      for (int t = 0; t < size; ++t)
+        for (std::int64_t g : group)
+          if (rd[t] == order[g]) return true;
+      return false;
+    };
     for (std::int64_t i = s; i < e; ++i) {
+      if (!still_valid(i)) {
+        group.assign(1, i);
+        for (std::int64_t j = i + 1; j < e && static_cast<int>(group.size()) < kResearchGroup; ++j)
+          if (!still_valid(j) && !reads_group(j)) group.push_back(j);
+        const std::int64_t ng = static_cast<std::int64_t>(group.size());
+        const Penalty pi = usage.penalty();
+        #pragma omp parallel for schedule(dynamic, 1) if (ng > 1)
+        for (std::int64_t g = 0; g < ng; ++g) {
+          const std::int64_t k = group[static_cast<std::size_t>(g)];
+          const std::size_t r = static_cast<std::size_t>(k - s);
+          pass.build_query(order[k], queries[r]);
+          found[r] = search.find(queries[r], pi);
+          snapshot[r] = i;
+        }
+        local.researched += ng;
+        local.ahead += ng - 1;
+      } else if (snapshot[static_cast<std::size_t>(i - s)] != s) {
+        ++local.ahead_kept;
+      }
       const Index f = order[i];
-      Match m = found[static_cast<std::size_t>(i - s)];
-      bool valid = usage.c_min() == c_min0 && m.candidate >= 0 &&
-                   cand_batch[static_cast<std::size_t>(m.candidate)] != batch;
-      if (valid) {
-        const Index* nb = pass.reads->of(f);
-        for (int t = 0; t < size && valid; ++t) valid = nb[t] == kNone || face_batch[nb[t]] != batch;
-      }
-      if (!valid) {
-        pass.build_query(f, q);
-        m = search.find(q, usage.penalty());
-        ++local.researched;
-      }
+      const Match& m = found[static_cast<std::size_t>(i - s)];
+      const std::uint32_t c_min = usage.c_min();
       tracking.add(usage, m.candidate);
-      cand_batch[static_cast<std::size_t>(m.candidate)] = batch;
-      face_batch[f] = batch;
+      if (usage.c_min() != c_min) cmin_time = i;
+      cand_time[static_cast<std::size_t>(m.candidate)] = i;
+      face_time[f] = i;
       pass.commit(f, m);
       if (pass.progress && (i + 1) % pass.progress_every == 0) pass.progress(i + 1);
     }

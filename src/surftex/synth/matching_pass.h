@@ -33,6 +33,8 @@ struct MatchingPass {
 struct PassStats {
   std::int64_t faces = 0;
   std::int64_t researched = 0;  ///< speculative results found invalid and searched again
+  std::int64_t ahead = 0;       ///< of those, searched ahead of their turn (with an earlier face's)
+  std::int64_t ahead_kept = 0;  ///< results searched ahead that passed the checks at their turn
 };
 
 /// Runs the pass over `order`, using `search` and adding every choice to `usage`.
@@ -40,7 +42,8 @@ struct PassStats {
 /// With `reads` set and a non-decreasing penalty table the pass is speculative, on all OpenMP
 /// threads: batches of speculative_batch_size(n) faces are searched in parallel against the
 /// state at the start of the batch and committed in order, and a face whose result could differ
-/// from the sequential one is searched again at its turn (see matching_pass.cpp for the proof).
+/// from the sequential one is searched again at its turn, together with the next such faces of
+/// the batch, which are then checked again at theirs (see matching_pass.cpp for the proof).
 /// With an exact search (brute, exact) the output is the sequential definition's; with the
 /// approximate one it is a function of the batch size; either way it does not depend on the
 /// number of threads. `search.find` and `build_query` are called concurrently; `commit` and
