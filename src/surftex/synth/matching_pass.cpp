@@ -105,11 +105,20 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   // do not depend on the threads: it still does not depend on their number.
   //
   // Decision: groups of 8 (4 searches per thread on this 2-core machine). On the 1M-face
-  // bunny's finest level 9.3% of the faces fail a check (mostly (c): late in a round of the
-  // counts many faces of a batch want the same few least-used candidates); searched one at a
-  // time, on one thread, they took 10 s of its 55 s.
+  // bunny's finest level 9.3% of the faces failed a check in batches of 483 (mostly (c): late
+  // in a round of the counts many faces of a batch want the same few least-used candidates);
+  // searched one at a time, on one thread, they took 10 s of its 55 s.
+  //
+  // The batch size adapts to the share of the last batch's results that failed a check (a
+  // function of the state, not of the threads): halved above 2 kTargetFailures, doubled below
+  // kTargetFailures / 2, within [min(32, B), B], B = speculative_batch_size(n). With batches
+  // of 483 throughout, 21-25% of the 1M bunny's faces fail while 1,000-8,000 candidates are
+  // left at c_min; adapted, 3-4% fail everywhere, and the finest level searches 1,033,097
+  // times instead of 1,087,816.
   constexpr int kResearchGroup = 8;
+  constexpr double kTargetFailures = 0.03;
   const std::int64_t B = speculative_batch_size(n);
+  const std::int64_t B_min = std::min<std::int64_t>(32, B);
   const Index nf = pass.reads->num_faces();
   std::vector<std::int64_t> face_time(static_cast<std::size_t>(nf), -1);  // position of the face's commit
   std::vector<std::int64_t> cand_time(usage.counts().size(), -1);        // position of the count's last rise
@@ -121,8 +130,14 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   std::vector<std::int64_t> group;
   const int size = pass.reads->size;
   const Tracking tracking(search, usage);
-  for (std::int64_t s = 0; s < n; s += B) {
-    const std::int64_t e = std::min(n, s + B);
+  std::int64_t batch = B, failed = 0;  // the batch size and its results that failed a check
+  for (std::int64_t s = 0; s < n; s += batch) {
+    if (s > 0) {
+      if (failed > 2 * kTargetFailures * batch) batch = std::max(B_min, batch / 2);
+      else if (failed < kTargetFailures / 2 * batch) batch = std::min(B, batch * 2);
+    }
+    failed = 0;
+    const std::int64_t e = std::min(n, s + batch);
     const Penalty p0 = usage.penalty();
     const std::int64_t nb = e - s;
     #pragma omp parallel for schedule(static)
@@ -168,6 +183,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
         for (std::int64_t j = i + 1; j < e && static_cast<int>(group.size()) < kResearchGroup; ++j)
           if (!still_valid(j) && !reads_group(j)) group.push_back(j);
         const std::int64_t ng = static_cast<std::int64_t>(group.size());
+        for (std::int64_t g : group) failed += snapshot[static_cast<std::size_t>(g - s)] == s;
         const Penalty pi = usage.penalty();
         #pragma omp parallel for schedule(dynamic, 1) if (ng > 1)
         for (std::int64_t g = 0; g < ng; ++g) {

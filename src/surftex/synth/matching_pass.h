@@ -40,7 +40,7 @@ struct PassStats {
 /// Runs the pass over `order`, using `search` and adding every choice to `usage`.
 ///
 /// With `reads` set and a non-decreasing penalty table the pass is speculative, on all OpenMP
-/// threads: batches of speculative_batch_size(n) faces are searched in parallel against the
+/// threads: batches of up to speculative_batch_size(n) faces are searched in parallel against the
 /// state at the start of the batch and committed in order, and a face whose result could differ
 /// from the sequential one is searched again at its turn, together with the next such faces of
 /// the batch, which are then checked again at theirs (see matching_pass.cpp for the proof).
@@ -51,7 +51,9 @@ struct PassStats {
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
                        const NeighbourSearch& search, UsageCounter& usage, PassStats* stats = nullptr);
 
-/// Faces per speculative batch for a pass over `faces` faces (a function of the size alone).
+/// The largest number of faces per speculative batch for a pass over `faces` faces (a function
+/// of the size alone); the pass halves and doubles its batches within that by the share of
+/// their results that fail the checks.
 std::int64_t speculative_batch_size(std::int64_t faces);
 
 }  // namespace surftex
