@@ -110,6 +110,16 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
   const MeshData m = read_mesh_file(ply);
   EXPECT_EQ(m.mesh.num_faces(), j["faces_per_level"][2].get<int>());
   EXPECT_EQ(m.face_colours.size(), static_cast<std::size_t>(m.mesh.num_faces()));
+  // Every face is searched at least once per pass; the speculation searches some again.
+  ASSERT_EQ(j["searches_per_level"].size(), 3u);
+  std::int64_t again = 0;
+  for (int k = 0; k < 3; ++k) {
+    const std::int64_t faces = j["faces_per_level"][k].get<std::int64_t>();
+    const std::int64_t searches = j["searches_per_level"][k].get<std::int64_t>();
+    EXPECT_GE(searches, faces * j["passes"].get<std::int64_t>()) << k;
+    again += searches - faces;
+  }
+  EXPECT_GT(again, 0);
 }
 
 TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {

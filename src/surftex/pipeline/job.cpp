@@ -201,6 +201,9 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   j["reuse"] = reuse;
   j["seconds_per_level"] = nlohmann::ordered_json::array();
   for (int k = 0; k < K; ++k) j["seconds_per_level"].push_back(R.levels[k].seconds);
+  // One per face and pass, plus the speculative results searched again (docs/search.md).
+  j["searches_per_level"] = nlohmann::ordered_json::array();
+  for (int k = 0; k < K; ++k) j["searches_per_level"].push_back(R.levels[k].searches);
   j["warnings"] = rep.warnings;
   rep.stats_json = j.dump(2) + "\n";
   if (job.stats) {

@@ -320,7 +320,9 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
         mp.progress = [&, pi](std::int64_t done) {
           opt.progress({k, K, done + static_cast<std::int64_t>(pi) * nf, static_cast<std::int64_t>(nf) * np, pi, np});
         };
-      run_matching_pass(mp, rng.permutation(nf), *search, usage);
+      PassStats ps;
+      run_matching_pass(mp, rng.permutation(nf), *search, usage, &ps);
+      rec.searches += ps.faces + ps.researched;
       if (opt.keep_choices) {
         rec.counts = usage.counts();
         rec.candidates = C.size();

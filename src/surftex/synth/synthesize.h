@@ -74,6 +74,9 @@ struct LevelRecord {
   std::vector<std::uint32_t> counts;  ///< times each candidate was chosen (last pass)
   std::size_t candidates = 0;         ///< candidates of the last pass
   double seconds = 0;
+  /// Neighbourhood searches of the level's passes: one per face and pass, plus the
+  /// speculative results searched again (PassStats::researched).
+  std::int64_t searches = 0;
 };
 
 struct SynthesisResult {
