@@ -66,7 +66,8 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   const bool monotone = table && std::is_sorted(table->begin(), table->end());
   // Batched whatever the number of threads (one thread too): for the exact searches batches
   // give the sequential result (below); for the approximate one, whose answer may depend on
-  // other candidates' counts, they make the result a function of the batch size alone.
+  // other candidates' counts, they make the result a function of the batches (of n and of
+  // the checks' outcomes, below).
   if (omp_in_parallel() || !pass.reads || !monotone || n < 2) {
     run_sequential(pass, order, 0, search, usage);
     if (stats) *stats = local;
@@ -101,8 +102,9 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   // With an exact search (brute, exact) the output therefore depends neither on the batch
   // size nor on the group size nor on the number of threads. The approximate search's answer
   // is not a minimum over all candidates, so the proof does not hold for it; the output is
-  // then defined by these batches and groups, whose sizes depend on n alone and whose checks
-  // do not depend on the threads: it still does not depend on their number.
+  // then defined by these batches and groups, whose sizes depend on n and on the outcomes of
+  // the checks, neither of which depends on the threads: it still does not depend on their
+  // number.
   //
   // Decision: groups of 8 (4 searches per thread on this 2-core machine). On the 1M-face
   // bunny's finest level 9.3% of the faces failed a check in batches of 483 (mostly (c): late
