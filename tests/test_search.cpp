@@ -492,13 +492,14 @@ TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
   const HierarchyLevel& L = plane.level(0);
   const Neighbourhoods N = build_neighbourhoods(L.conn, L.num_faces(), 12);
   EXPECT_EQ(speculative_batch_size(L.num_faces()), 32);
-  auto pass = [&](int threads, PassStats* st, bool sequential = false) {
+  auto pass = [&](int threads, PassStats* st, bool sequential = false, std::int64_t max_batch = 0) {
     FaceSignal G(L.num_faces());
     Rng rng(9);
     for (RGB& v : G) v = C.refs.empty() ? RGB{} : ex.value(0, C.refs[rng.below(C.size())]);
     std::vector<std::int64_t> choice(L.num_faces(), -1);
     MatchingPass mp;
     mp.reads = sequential ? nullptr : &N;
+    mp.max_batch = max_batch;
     mp.build_query = [&](Index f, Query& q) {
       std::vector<float> v(C.dim, 0.f);
       std::vector<bool> missing(12, false);
@@ -536,4 +537,10 @@ TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
   EXPECT_GT(st.ahead_kept, 0);  // and some of that kept
   EXPECT_LE(st.ahead_kept, st.ahead);
   EXPECT_LT(st.ahead, st.researched);
+  // Batches of up to 512 here: many results fail, so the batches shrink (to 32 at least).
+  PassStats big;
+  EXPECT_EQ(pass(2, &big, false, 512), two);
+  EXPECT_GT(big.batches, L.num_faces() / 512);
+  EXPECT_LT(big.min_batch, 512);
+  EXPECT_GE(big.min_batch, 32);
 }

@@ -119,7 +119,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   // times instead of 1,087,816.
   constexpr int kResearchGroup = 8;
   constexpr double kTargetFailures = 0.03;
-  const std::int64_t B = speculative_batch_size(n);
+  const std::int64_t B = pass.max_batch > 0 ? pass.max_batch : speculative_batch_size(n);
   const std::int64_t B_min = std::min<std::int64_t>(32, B);
   const Index nf = pass.reads->num_faces();
   std::vector<std::int64_t> face_time(static_cast<std::size_t>(nf), -1);  // position of the face's commit
@@ -140,6 +140,8 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     }
     failed = 0;
     const std::int64_t e = std::min(n, s + batch);
+    ++local.batches;
+    if (e < n) local.min_batch = local.batches == 1 ? batch : std::min(local.min_batch, batch);
     const Penalty p0 = usage.penalty();
     const std::int64_t nb = e - s;
     #pragma omp parallel for schedule(static)

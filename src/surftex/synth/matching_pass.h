@@ -27,6 +27,9 @@ struct MatchingPass {
   /// Called with the number of faces done, every `progress_every` faces.
   std::function<void(std::int64_t done)> progress;
   std::int64_t progress_every = 2048;
+  /// Largest speculative batch; 0: speculative_batch_size(n). (The exact searches' output does
+  /// not depend on it; tests set it to make small levels adapt their batches.)
+  std::int64_t max_batch = 0;
 };
 
 /// What a pass did (for benchmarks and tests).
@@ -35,6 +38,8 @@ struct PassStats {
   std::int64_t researched = 0;  ///< speculative results found invalid and searched again
   std::int64_t ahead = 0;       ///< of those, searched ahead of their turn (with an earlier face's)
   std::int64_t ahead_kept = 0;  ///< results searched ahead that passed the checks at their turn
+  std::int64_t batches = 0;     ///< speculative batches
+  std::int64_t min_batch = 0;   ///< the smallest batch size used (the last batch aside)
 };
 
 /// Runs the pass over `order`, using `search` and adding every choice to `usage`.
