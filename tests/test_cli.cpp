@@ -114,10 +114,10 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
   ASSERT_EQ(j["searches_per_level"].size(), 3u);
   std::int64_t again = 0;
   for (int k = 0; k < 3; ++k) {
-    const std::int64_t faces = j["faces_per_level"][k].get<std::int64_t>();
+    const std::int64_t once = j["faces_per_level"][k].get<std::int64_t>() * j["passes"].get<std::int64_t>();
     const std::int64_t searches = j["searches_per_level"][k].get<std::int64_t>();
-    EXPECT_GE(searches, faces * j["passes"].get<std::int64_t>()) << k;
-    again += searches - faces;
+    EXPECT_GE(searches, once) << k;
+    again += searches - once;
   }
   EXPECT_GT(again, 0);
 }
