@@ -51,8 +51,8 @@ struct PassStats {
 /// the batch, which are then checked again at theirs (see matching_pass.cpp for the proof).
 /// With an exact search (brute, exact) the output is the sequential definition's; with the
 /// approximate one it is a function of the batches and groups (of n and the checks' outcomes);
-/// either way it does not depend on the number of threads. `search.find` and `build_query` are called concurrently; `commit` and
-/// `progress` only from the calling thread, in order.
+/// either way it does not depend on the number of threads. `search.find` and `build_query` are
+/// called concurrently; `commit` and `progress` only from the calling thread, in order.
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
                        const NeighbourSearch& search, UsageCounter& usage, PassStats* stats = nullptr);
 
