@@ -58,6 +58,11 @@ constexpr double kMaxDihedralDeg = 45;     // a flip may not make a dihedral sha
 constexpr double kOddPenalty = 1.5;        // energy of an odd interior valence in step 3
 constexpr int kParityRounds = 4;
 constexpr double kFaceBudget = 0.08;       // steps 2-3 keep the face count within 8 % of the target
+// CGAL's first run starts at this multiple of the equilateral length sqrt(4 A / (sqrt(3) F)):
+// its result has edges shorter than L on average, so at that length it made 8-21 % too many
+// faces (the L it settled at was 1.04-1.10 times it, median 1.075, on the six shared meshes
+// at 781, 3,906 and 15,625 target faces), and 17 of those 18 cases needed a second run.
+constexpr double kCgalLengthFactor = 1.075;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -1000,7 +1005,7 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   src_tree.accelerate_distance_queries();
 
   auto t_step = std::chrono::steady_clock::now();
-  SM mesh = cgal_remesh(src, src_tree, opts, L0, rep);
+  SM mesh = cgal_remesh(src, src_tree, opts, kCgalLengthFactor * L0, rep);
   record("cgal", mesh, seconds_since(t_step));
 
   if (opts.valence_improvement) {
