@@ -172,3 +172,42 @@ TEST(Synthesis, PrepareSampleMakesAnyImageValid) {
     EXPECT_NE(std::string(e.what()).find("6 px"), std::string::npos) << e.what();
   }
 }
+
+// prepare_searches (what the job builds while it remeshes) gives the same output as the
+// structures synthesize builds itself, with one and two passes (the second reuses the first's
+// structure, whose count tracking the first pass ended), also when used a second time, and is
+// refused for another exemplar or search kind.
+TEST(Synthesis, PreparedSearchesGiveTheSameOutput) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  const Exemplar ex(s, eo);
+  const FaceHierarchy plane = plane_target(24, K);
+  const PyramidOps ops(plane);
+  for (SearchKind kind : {SearchKind::kExact, SearchKind::kApprox}) {  // (the brute force holds no state)
+    for (int passes : {1, 2}) {
+      SynthesisOptions opt;
+      opt.seed = 3;
+      opt.search = kind;
+      opt.passes = passes;
+      const PreparedSearches prepared = prepare_searches(ex, kind);
+      ASSERT_EQ(prepared.level.size(), static_cast<std::size_t>(K));
+      const SynthesisResult a = synthesize(ex, plane, ops, opt);
+      const SynthesisResult b = synthesize(ex, plane, ops, opt, &prepared);
+      const SynthesisResult c = synthesize(ex, plane, ops, opt, &prepared);  // used again
+      for (int k = 0; k < K; ++k) {
+        EXPECT_EQ(a.levels[k].choice, b.levels[k].choice) << to_string(kind) << " passes " << passes << " level " << k;
+        EXPECT_EQ(a.levels[k].choice, c.levels[k].choice) << to_string(kind) << " passes " << passes << " level " << k;
+        EXPECT_EQ(a.levels[k].searches, b.levels[k].searches);
+      }
+      EXPECT_EQ(a.G.back(), b.G.back());
+    }
+  }
+  SynthesisOptions opt;
+  const PreparedSearches approx = prepare_searches(ex, SearchKind::kApprox);
+  EXPECT_THROW(synthesize(ex, plane, ops, opt, &approx), InvalidArgument);  // opt.search is exact
+  const Exemplar other(s, eo);
+  const PreparedSearches elsewhere = prepare_searches(other, SearchKind::kExact);
+  EXPECT_THROW(synthesize(ex, plane, ops, opt, &elsewhere), InvalidArgument);
+}

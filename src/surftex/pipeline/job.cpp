@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <future>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "surftex/core/atomic_file.h"
@@ -108,6 +110,26 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   }
   rep.seconds_load = seconds_since(t0);
 
+  // --- analysis, on a second thread while the surface is remeshed: the exemplar and its
+  // search structures depend on the sample alone, and the remesh runs on one thread (CGAL,
+  // then the regularisation). Its seconds are its own, spent alongside the remesh.
+  ExemplarOptions eo;
+  eo.levels = K;
+  eo.neighbourhood_sizes = job.neighbourhood_sizes;
+  struct Analysis {
+    std::unique_ptr<Exemplar> ex;
+    PreparedSearches searches;
+    double seconds = 0;
+  };
+  auto analysis = std::async(std::launch::async, [&sample, &eo, &job] {
+    const auto t = std::chrono::steady_clock::now();
+    Analysis a;
+    a.ex = std::make_unique<Exemplar>(sample, eo);
+    if (job.synthesis.method != Method::kTriplanar) a.searches = prepare_searches(*a.ex, job.synthesis.search);
+    a.seconds = seconds_since(t);
+    return a;
+  });
+
   // --- remesh (and the target hierarchy)
   stage("remesh");
   t0 = std::chrono::steady_clock::now();
@@ -129,19 +151,17 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   const PyramidOps target_ops(target);
   rep.seconds_remesh = seconds_since(t0);
 
-  // --- analysis
+  // --- analysis (usually done by now)
   stage("analysis");
-  t0 = std::chrono::steady_clock::now();
-  ExemplarOptions eo;
-  eo.levels = K;
-  eo.neighbourhood_sizes = job.neighbourhood_sizes;
-  const Exemplar ex(sample, eo);
-  rep.seconds_analysis = seconds_since(t0);
+  const Analysis A = analysis.get();
+  const Exemplar& ex = *A.ex;
+  rep.seconds_analysis = A.seconds;
 
   // --- synthesis
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
-  const SynthesisResult R = synthesize(ex, target, target_ops, job.synthesis);
+  const SynthesisResult R =
+      synthesize(ex, target, target_ops, job.synthesis, job.synthesis.method == Method::kTriplanar ? nullptr : &A.searches);
   rep.seconds_synthesis = seconds_since(t0);
 
   rep.levels = K;

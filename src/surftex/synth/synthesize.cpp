@@ -222,12 +222,23 @@ SynthesisResult triplanar(const Exemplar& ex, const FaceHierarchy& target, const
 
 }  // namespace
 
+PreparedSearches prepare_searches(const Exemplar& ex, SearchKind kind) {
+  PreparedSearches p;
+  p.exemplar = &ex;
+  p.kind = kind;
+  for (int k = 0; k < ex.num_levels(); ++k) p.level.push_back(make_search(kind, ex.candidates(k)));
+  return p;
+}
+
 SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, const PyramidOps& ops,
-                           const SynthesisOptions& opt) {
+                           const SynthesisOptions& opt, const PreparedSearches* prepared) {
   const int K = target.num_levels();
   if (ex.num_levels() != K)
     throw InvalidArgument("the sample has " + std::to_string(ex.num_levels()) + " levels and the surface " +
                           std::to_string(K) + ": they must agree");
+  if (prepared && (prepared->exemplar != &ex || prepared->kind != opt.search ||
+                   prepared->level.size() != static_cast<std::size_t>(K)))
+    throw InvalidArgument("the prepared searches belong to another sample or search kind");
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
@@ -243,6 +254,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   std::vector<Source> src, next_src;
   const std::vector<double> table = method_penalty(opt);
   const bool laplacian = uses_laplacian(opt.method);
+  std::vector<std::unique_ptr<NeighbourSearch>> own(K);  // built here when not prepared
 
   for (int k = 0; k < K; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -291,7 +303,20 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     const int np = static_cast<int>(passes.size());
     for (int pi = 0; pi < np; ++pi) {
       const CandidateSet& C = *passes[pi].cands;
-      const std::unique_ptr<NeighbourSearch> search = make_search(opt.search, C);
+      // The level's own candidates: the prepared structure if given, else one built here and
+      // kept for the level's further passes (a pass leaves no state in it: run_matching_pass
+      // ends its count tracking).
+      std::unique_ptr<NeighbourSearch> built;
+      const NeighbourSearch* search = nullptr;
+      if (&C == &ex.candidates(k) && prepared) {
+        search = prepared->level[k].get();
+      } else if (&C == &ex.candidates(k) && own[k]) {
+        search = own[k].get();
+      } else {
+        built = make_search(opt.search, C);
+        search = built.get();
+        if (&C == &ex.candidates(k)) own[k] = std::move(built);
+      }
       UsageCounter usage(C.size(), table);
       // The approximate search chooses among the coherent candidates (coherence.h) from level
       // coherent_from_level on; below it (level 0 always: a few thousand faces, which set the

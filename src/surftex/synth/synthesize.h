@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -84,10 +85,24 @@ struct SynthesisResult {
   std::vector<LevelRecord> levels;
 };
 
+/// The search structures of the exemplar's levels (make_search on exemplar.candidates(k)),
+/// built before the synthesis: they depend on the exemplar alone, so a caller can build them
+/// while it remeshes the surface (the job does, on a second thread). Holds pointers into the
+/// exemplar, which must outlive it.
+struct PreparedSearches {
+  const Exemplar* exemplar = nullptr;
+  SearchKind kind = SearchKind::kExact;
+  std::vector<std::unique_ptr<NeighbourSearch>> level;  ///< one per level
+};
+PreparedSearches prepare_searches(const Exemplar& exemplar, SearchKind kind);
+
 /// Synthesises a texture on `target` (K levels, the exemplar's K) from `exemplar`.
 /// `target_ops` are the pyramid operators of `target`. Deterministic for a given seed.
-/// Throws InvalidArgument when the levels disagree or an option is out of range.
+/// `prepared` (optional, from prepare_searches for this exemplar and options.search) saves
+/// building each level's search structure; the result is the same with or without it.
+/// Throws InvalidArgument when the levels disagree, an option is out of range, or `prepared`
+/// belongs to another exemplar or search kind.
 SynthesisResult synthesize(const Exemplar& exemplar, const FaceHierarchy& target, const PyramidOps& target_ops,
-                           const SynthesisOptions& options);
+                           const SynthesisOptions& options, const PreparedSearches* prepared = nullptr);
 
 }  // namespace surftex
