@@ -1,7 +1,11 @@
 // The paper's synthesis (section 5) and its baselines, on planes and meshes.
 #include <gtest/gtest.h>
 
+#include <omp.h>
+
 #include <algorithm>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <set>
 
@@ -9,6 +13,7 @@
 #include "surftex/eval/metrics.h"
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/image/image.h"
+#include "surftex/pipeline/job.h"
 #include "surftex/synth/synthesize.h"
 #include "surftex/synth/targets.h"
 #include "test_util.h"
@@ -210,4 +215,33 @@ TEST(Synthesis, PreparedSearchesGiveTheSameOutput) {
   const Exemplar other(s, eo);
   const PreparedSearches elsewhere = prepare_searches(other, SearchKind::kExact);
   EXPECT_THROW(synthesize(ex, plane, ops, opt, &elsewhere), InvalidArgument);
+}
+
+// The job builds the exemplar and its search structures on a second thread while it remeshes
+// (with the caller's OpenMP thread count); the output is the same on 1 and 2 threads, with the
+// exact and the approximate search.
+TEST(Synthesis, JobOutputDoesNotDependOnThreads) {
+  test::TempDir d;
+  auto run = [&](int threads, SearchKind kind) {
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    SynthJob job;
+    job.sample = test::shared_data("textures/burlwood.png");
+    job.mesh = test::shared_data("meshes/sphere.obj");
+    job.faces = 3000;
+    job.levels = 3;
+    job.synthesis.search = kind;
+    job.synthesis.seed = 4;
+    const std::string out = d.file(std::to_string(threads) + to_string(kind) + ".ply");
+    job.outputs = {out};
+    run_synth_job(job);
+    omp_set_num_threads(saved);
+    std::ifstream f(out, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  };
+  for (SearchKind kind : {SearchKind::kExact, SearchKind::kApprox}) {
+    const std::string one = run(1, kind), two = run(2, kind);
+    EXPECT_FALSE(one.empty());
+    EXPECT_EQ(one, two) << to_string(kind);
+  }
 }

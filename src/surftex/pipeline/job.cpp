@@ -1,5 +1,6 @@
 #include "surftex/pipeline/job.h"
 
+#include <omp.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -121,7 +122,11 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     PreparedSearches searches;
     double seconds = 0;
   };
-  auto analysis = std::async(std::launch::async, [&sample, &eo, &job] {
+  // (A new thread starts from OMP_NUM_THREADS, not from the caller's omp_set_num_threads: pass
+  // it on, so that a caller who asked for one thread gets no more.)
+  const int threads = omp_get_max_threads();
+  auto analysis = std::async(std::launch::async, [&sample, &eo, &job, threads] {
+    omp_set_num_threads(threads);
     const auto t = std::chrono::steady_clock::now();
     Analysis a;
     a.ex = std::make_unique<Exemplar>(sample, eo);
