@@ -81,6 +81,9 @@ struct Case {
   std::int64_t target;
 };
 
+// What gtest prints for a parameter (its default is the struct's bytes).
+void PrintTo(const Case& c, std::ostream* os) { *os << c.mesh << " at " << c.target << " faces"; }
+
 class RemeshMeshes : public ::testing::TestWithParam<Case> {};
 
 }  // namespace
