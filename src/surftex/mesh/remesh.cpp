@@ -304,6 +304,11 @@ class Regularizer {
       segment_tree_.emplace(segments_.cbegin(), segments_.cend());
       segment_tree_->accelerate_distance_queries();
     }
+    for (HI h : m_.halfedges())
+      if (m_.is_border(h)) {
+        closed_ = false;
+        break;
+      }
   }
 
   Index flips = 0, splits = 0, collapses = 0;
@@ -457,6 +462,11 @@ class Regularizer {
   RegularizeParams params_;
   std::vector<Segment> segments_;
   std::optional<SegmentTree> segment_tree_;
+  // No border at all: no move here makes one (flips, splits and collapses of interior edges
+  // keep a closed mesh closed), so no vertex is on a border. Saves Surface_mesh::is_border(v),
+  // which walks every halfedge around an interior vertex (energy() asks it 8 times per flip
+  // considered).
+  bool closed_ = true;
 
   // ---- queries ----------------------------------------------------------------------------
 
@@ -466,7 +476,7 @@ class Regularizer {
     for (HI h : m_.halfedges_around_target(m_.halfedge(v))) n += constrained(m_.edge(h));
     return n;
   }
-  bool is_boundary(VI v) const { return m_.is_border(v); }
+  bool is_boundary(VI v) const { return !closed_ && m_.is_border(v); }
   int valence(VI v) const { return static_cast<int>(m_.degree(v)); }
   Vec3 pos(VI v) const { return vec(m_.point(v)); }
 
