@@ -974,9 +974,14 @@ SM cgal_remesh(const SM& src, const FaceTree& src_tree, const RemeshOptions& opt
     }
     if (err <= opts.face_tolerance) break;
     const double logL = std::log(L), logF = std::log(F);
+    // The measured slope when it is plausible (F ~ L^-slope, 1 to 3), else the equilateral 2: a
+    // regular input makes F step with L (the sphere at 8,000 faces: fewer faces at a shorter
+    // L), and clamping such a slope to 1 doubled the next correction and overshot.
     double slope = 2.0;
-    if (have_prev && std::abs(logL - prev_logL) > 1e-9)
-      slope = std::clamp(-(logF - prev_logF) / (logL - prev_logL), 1.0, 3.0);
+    if (have_prev && std::abs(logL - prev_logL) > 1e-9) {
+      const double measured = -(logF - prev_logF) / (logL - prev_logL);
+      if (measured >= 1.0 && measured <= 3.0) slope = measured;
+    }
     prev_logL = logL;
     prev_logF = logF;
     have_prev = true;
