@@ -353,6 +353,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
         rec.candidates = C.size();
       }
     }
+    own[k].reset();  // the next levels do not need it
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (opt.progress)
       opt.progress({k, K, static_cast<std::int64_t>(nf) * np, static_cast<std::int64_t>(nf) * np, np - 1, np});
