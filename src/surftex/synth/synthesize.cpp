@@ -254,7 +254,6 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   std::vector<Source> src, next_src;
   const std::vector<double> table = method_penalty(opt);
   const bool laplacian = uses_laplacian(opt.method);
-  std::vector<std::unique_ptr<NeighbourSearch>> own(K);  // built here when not prepared
 
   for (int k = 0; k < K; ++k) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -301,21 +300,22 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       for (int p = 0; p < opt.passes; ++p) passes.push_back({&ex.candidates(k), false});
     }
     const int np = static_cast<int>(passes.size());
+    // The search structure of the level's own candidates: the prepared one if given, else one
+    // built at the first pass that needs it and kept for the level's further passes (a pass
+    // leaves no state in it: run_matching_pass ends its count tracking).
+    std::unique_ptr<NeighbourSearch> level_search;
     for (int pi = 0; pi < np; ++pi) {
       const CandidateSet& C = *passes[pi].cands;
-      // The level's own candidates: the prepared structure if given, else one built here and
-      // kept for the level's further passes (a pass leaves no state in it: run_matching_pass
-      // ends its count tracking).
-      std::unique_ptr<NeighbourSearch> built;
+      std::unique_ptr<NeighbourSearch> pass_search;  // other candidates (Wei & Levoy's two-level)
       const NeighbourSearch* search = nullptr;
-      if (&C == &ex.candidates(k) && prepared) {
+      if (&C != &ex.candidates(k)) {
+        pass_search = make_search(opt.search, C);
+        search = pass_search.get();
+      } else if (prepared) {
         search = prepared->level[k].get();
-      } else if (&C == &ex.candidates(k) && own[k]) {
-        search = own[k].get();
       } else {
-        built = make_search(opt.search, C);
-        search = built.get();
-        if (&C == &ex.candidates(k)) own[k] = std::move(built);
+        if (!level_search) level_search = make_search(opt.search, C);
+        search = level_search.get();
       }
       UsageCounter usage(C.size(), table);
       // The approximate search chooses among the coherent candidates (coherence.h) from level
@@ -353,7 +353,6 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
         rec.candidates = C.size();
       }
     }
-    own[k].reset();  // the next levels do not need it
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (opt.progress)
       opt.progress({k, K, static_cast<std::int64_t>(nf) * np, static_cast<std::int64_t>(nf) * np, np - 1, np});
