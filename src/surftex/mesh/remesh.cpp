@@ -304,11 +304,6 @@ class Regularizer {
       segment_tree_.emplace(segments_.cbegin(), segments_.cend());
       segment_tree_->accelerate_distance_queries();
     }
-    for (HI h : m_.halfedges())
-      if (m_.is_border(h)) {
-        closed_ = false;
-        break;
-      }
   }
 
   Index flips = 0, splits = 0, collapses = 0;
@@ -466,7 +461,7 @@ class Regularizer {
   // keep a closed mesh closed), so no vertex is on a border. Saves Surface_mesh::is_border(v),
   // which walks every halfedge around an interior vertex (energy() asks it 8 times per flip
   // considered).
-  bool closed_ = true;
+  const bool closed_ = CGAL::is_closed(m_);
 
   // ---- queries ----------------------------------------------------------------------------
 
