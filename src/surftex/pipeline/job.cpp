@@ -130,7 +130,8 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     const auto t = std::chrono::steady_clock::now();
     Analysis a;
     a.ex = std::make_unique<Exemplar>(sample, eo);
-    if (job.synthesis.method != Method::kTriplanar) a.searches = prepare_searches(*a.ex, job.synthesis.search);
+    if (job.synthesis.method != Method::kTriplanar)  // (triplanar mapping searches nothing)
+      a.searches = prepare_searches(*a.ex, job.synthesis.search);
     a.seconds = seconds_since(t);
     return a;
   });
@@ -166,7 +167,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
   const SynthesisResult R =
-      synthesize(ex, target, target_ops, job.synthesis, job.synthesis.method == Method::kTriplanar ? nullptr : &A.searches);
+      synthesize(ex, target, target_ops, job.synthesis, A.searches.level.empty() ? nullptr : &A.searches);
   rep.seconds_synthesis = seconds_since(t0);
 
   rep.levels = K;
