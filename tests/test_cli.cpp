@@ -41,13 +41,6 @@ Outcome run(const std::string& args, const test::TempDir& dir) {
   return o;
 }
 
-std::string bytes(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
-
 std::size_t files_in(const test::TempDir& d) {
   std::size_t n = 0;
   for (auto& e : fs::directory_iterator(d.path())) n += e.is_regular_file();
@@ -96,11 +89,11 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
   EXPECT_TRUE(o.err.empty()) << o.err;  // --quiet
   o = run(common + " --out " + quote(b), d);
   ASSERT_EQ(o.code, 0) << o.err;
-  EXPECT_EQ(bytes(a), bytes(b));
+  EXPECT_EQ(test::read_file(a), test::read_file(b));
   o = run("synth --sample " + quote(kSample) + " --plane 24 --levels 3 --seed 6 --quiet --out " + quote(b), d);
   ASSERT_EQ(o.code, 0) << o.err;
-  EXPECT_NE(bytes(a), bytes(b));
-  const auto j = nlohmann::json::parse(bytes(js));
+  EXPECT_NE(test::read_file(a), test::read_file(b));
+  const auto j = nlohmann::json::parse(test::read_file(js));
   for (const char* key : {"levels", "faces_per_level", "analysis_faces_per_level", "seconds", "histogram_w1", "seed", "method"})
     EXPECT_TRUE(j.contains(key)) << key;
   for (const char* key : {"load", "remesh", "analysis", "synthesis", "write", "total"}) EXPECT_TRUE(j["seconds"].contains(key)) << key;
@@ -130,7 +123,7 @@ TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {
                         d);
   ASSERT_EQ(o.code, 0) << o.err;
   EXPECT_NE(o.err.find("level 3/3"), std::string::npos) << o.err;  // progress, one line per level
-  const auto j = nlohmann::json::parse(bytes(js));
+  const auto j = nlohmann::json::parse(test::read_file(js));
   const int base = j["faces_per_level"][0].get<int>();
   const MeshData m = read_mesh_file(ply);
   EXPECT_EQ(m.mesh.num_faces(), 16 * base);
@@ -173,7 +166,7 @@ TEST(Cli, FailedRunKeepsExistingOutput) {
   std::ofstream(garbage) << "\xff\xd8\xff not really";
   const Outcome o = run("synth --sample " + quote(garbage) + " --plane 16 --levels 2 --out " + quote(target), d);
   EXPECT_NE(o.code, 0);
-  EXPECT_EQ(bytes(target), "precious");
+  EXPECT_EQ(test::read_file(target), "precious");
   EXPECT_EQ(files_in(d), 2u);  // the two files made above, no temporaries
 }
 

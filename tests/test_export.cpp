@@ -24,6 +24,7 @@
 #include "surftex/mesh/export.h"
 #include "surftex/mesh/io.h"
 #include "surftex/render/render.h"
+#include "test_util.h"
 
 using namespace surftex;
 namespace fs = std::filesystem;
@@ -74,11 +75,6 @@ class TempDir {
   fs::path path_;
 };
 
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 std::uint32_t u32_at(const std::string& s, std::size_t off) {
   std::uint32_t v = 0;
   for (int i = 3; i >= 0; --i) v = (v << 8) | static_cast<std::uint8_t>(s[off + i]);
@@ -117,7 +113,7 @@ TEST(Ply, BunnyReadsBackExactly) {
   TempDir dir;
   const std::string path = dir.file("bunny.ply");
   write_ply(path, mesh, colours);
-  const std::string bytes = read_bytes(path);
+  const std::string bytes = test::read_file(path);
 
   const std::size_t end = bytes.find("end_header\n");
   ASSERT_NE(end, std::string::npos);
@@ -189,7 +185,7 @@ TEST(Glb, StructureAccessorsAndColours) {
   TempDir dir;
   const std::string path = dir.file("bunny.glb");
   write_glb(path, mesh, colours);
-  const std::string b = read_bytes(path);
+  const std::string b = test::read_file(path);
 
   // Header: magic, version 2, total length = file size.
   ASSERT_GE(b.size(), 28u);
@@ -297,7 +293,7 @@ TEST(Glb, OpenSurfacesAreDoubleSided) {
   TempDir dir;
   const std::string path = dir.file("holes.glb");
   write_glb(path, open, varied_colours(open));
-  const std::string b = read_bytes(path);
+  const std::string b = test::read_file(path);
   const nlohmann::json j = nlohmann::json::parse(b.substr(20, u32_at(b, 12)));
   EXPECT_EQ(j["materials"][0].value("doubleSided", false), true);
 }
@@ -309,7 +305,7 @@ TEST(Glb, MidGreyIsDecodedToLinear) {
   tri.faces = {{0, 1, 2}};
   TempDir dir;
   write_glb(dir.file("t.glb"), tri, {{128, 0, 255}});
-  const std::string b = read_bytes(dir.file("t.glb"));
+  const std::string b = test::read_file(dir.file("t.glb"));
   const nlohmann::json j = nlohmann::json::parse(b.substr(20, u32_at(b, 12)));
   const auto& acc = j["accessors"][j["meshes"][0]["primitives"][0]["attributes"]["COLOR_0"].get<int>()];
   const std::size_t off = 20 + u32_at(b, 12) + 8 + j["bufferViews"][acc["bufferView"].get<int>()].value("byteOffset", 0);
@@ -384,7 +380,7 @@ TEST(AtomicWrite, FailedWriteKeepsTheGoodFile) {
   TempDir dir;
   const std::string path = dir.file("good.ply");
   write_ply(path, mesh, colours);
-  const std::string good = read_bytes(path);
+  const std::string good = test::read_file(path);
   ASSERT_GT(good.size(), 1000u);
 
   // A write that fails half-way (after bytes went out) must not touch the target.
@@ -394,19 +390,19 @@ TEST(AtomicWrite, FailedWriteKeepsTheGoodFile) {
                                        throw IoError("simulated failure");
                                      }),
                IoError);
-  EXPECT_EQ(read_bytes(path), good);
+  EXPECT_EQ(test::read_file(path), good);
   EXPECT_EQ(dir.count_entries(), 1u) << "the temporary file was removed";
   // A stream that goes bad during the write is reported as IoError, target untouched.
   EXPECT_THROW(write_file_atomically(path, [](std::ostream& out) { out.setstate(std::ios::badbit); }), IoError);
-  EXPECT_EQ(read_bytes(path), good);
+  EXPECT_EQ(test::read_file(path), good);
   EXPECT_EQ(dir.count_entries(), 1u);
   // Invalid input is refused before anything is written.
   EXPECT_THROW(write_glb(path, mesh, FaceColours(1)), InvalidArgument);
-  EXPECT_EQ(read_bytes(path), good);
+  EXPECT_EQ(test::read_file(path), good);
 
   // A successful write does replace it.
   write_file_atomically(path, std::string_view("new"));
-  EXPECT_EQ(read_bytes(path), "new");
+  EXPECT_EQ(test::read_file(path), "new");
   EXPECT_EQ(dir.count_entries(), 1u);
 }
 

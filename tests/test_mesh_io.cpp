@@ -35,11 +35,6 @@ using SurfaceMesh = CGAL::Surface_mesh<Kernel::Point_3>;
 
 std::string mesh_path(const std::string& name) { return shared_data("meshes/" + name); }
 
-std::string read_all(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
 void write_all(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
@@ -425,14 +420,14 @@ TEST(Formats, GlbNodeTransformIsApplied) {
 TEST(Formats, TruncatedCopiesAreRefused) {
   TempDir dir;
   for (const std::string& path : write_copies(dir)) {
-    const std::string bytes = read_all(path);
+    const std::string bytes = test::read_file(path);
     const std::string ext = path.substr(path.rfind('.'));
     if (ext == ".gltf") {
       // The JSON cut in half; and the buffer it points to cut short.
       write_all(dir.file("cut.gltf"), bytes.substr(0, bytes.size() / 2));
       EXPECT_THROW(read_mesh_file(dir.file("cut.gltf")), FormatError);
       const std::string bin = dir.file("copy.bin");
-      const std::string buffer = read_all(bin);
+      const std::string buffer = test::read_file(bin);
       ASSERT_FALSE(buffer.empty());
       write_all(bin, buffer.substr(0, buffer.size() * 3 / 4));
       EXPECT_THROW(read_mesh_file(path), FormatError) << "truncated .bin";
@@ -460,7 +455,7 @@ TEST(Formats, CutsAnywhereNeverCrash) {
   // smaller valid mesh. Whatever happens, it is a surftex::Error or a mesh no larger than the file's.
   TempDir dir;
   for (const std::string& path : write_copies(dir)) {
-    const std::string bytes = read_all(path);
+    const std::string bytes = test::read_file(path);
     const std::string ext = path.substr(path.rfind('.'));
     std::mt19937 rng(7);
     for (int k = 0; k < 12; ++k) {
@@ -481,7 +476,7 @@ TEST(Formats, WrongContentForTheExtensionIsRefused) {
   // its content-sniffing fallback and abort()ed in aiProcess_Triangulate.
   TempDir dir;
   for (const std::string& path : write_copies(dir)) {
-    const std::string bytes = read_all(path);
+    const std::string bytes = test::read_file(path);
     const std::string own = path.substr(path.rfind('.'));
     for (const char* ext : {".obj", ".ply", ".off", ".stl", ".gltf", ".glb"}) {
       if (own == ext) continue;
@@ -497,7 +492,7 @@ TEST(Formats, GltfLineLoopsAreRefused) {
   TempDir dir;
   write_copies(dir);
   for (const char* name : {"copy.glb", "copy.gltf"}) {
-    std::string bytes = read_all(dir.file(name));
+    std::string bytes = test::read_file(dir.file(name));
     const std::size_t key = bytes.find("\"mode\":");
     ASSERT_NE(key, std::string::npos) << name;
     const std::size_t at = bytes.find('4', key);

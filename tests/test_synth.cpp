@@ -4,8 +4,6 @@
 #include <omp.h>
 
 #include <algorithm>
-#include <fstream>
-#include <iterator>
 #include <map>
 #include <set>
 
@@ -236,8 +234,7 @@ TEST(Synthesis, JobOutputDoesNotDependOnThreads) {
     job.outputs = {out};
     run_synth_job(job);
     omp_set_num_threads(saved);
-    std::ifstream f(out, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(f), {});
+    return test::read_file(out);
   };
   for (SearchKind kind : {SearchKind::kExact, SearchKind::kApprox}) {
     const std::string one = run(1, kind), two = run(2, kind);
