@@ -3,8 +3,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <omp.h>
 
+#include "surftex/core/error.h"
 #include "surftex/core/rng.h"
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/hierarchy/face_hierarchy.h"
@@ -193,4 +195,45 @@ TEST(Pyramid, ProjectFeedsWhiteChildrenOnly) {
     for (int s = 0; s < 4; ++s) white += F.colour[4 * p + s] == FaceColour::kWhite;
     EXPECT_EQ(white, C.colour[p] == FaceColour::kWhite ? 1 : 3);
   }
+}
+
+TEST(Pyramid, ProjectWithoutKernelIsTheStoredKernelsBitForBit) {
+  // project searches each row as it goes until the level's kernel is built; then it reads the
+  // kernel. Both must give the same bytes, on a mesh with boundaries and a closed one, and on
+  // any thread count; a random signal, so that every weight and every order of the sums shows.
+  const FaceHierarchy holes = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/mech_holes.obj")), 3,
+                                                       SubdivisionRule::kButterfly);
+  const FaceHierarchy sphere = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/sphere.obj")), 2,
+                                                        SubdivisionRule::kButterfly);
+  const int threads = omp_get_max_threads();
+  for (const FaceHierarchy* h : {&holes, &sphere})
+    for (int k = 1; k < h->num_levels(); ++k) {
+      SCOPED_TRACE(testing::Message() << (h == &holes ? "mech_holes" : "sphere") << ", level " << k);
+      Rng rng(7 + k);
+      FaceSignal coarse(h->level(k - 1).num_faces());
+      for (RGB& v : coarse)
+        for (float& x : v) x = static_cast<float>(rng.uniform());
+      const PyramidOps ops(*h);
+      omp_set_num_threads(1);
+      const FaceSignal streamed1 = ops.project(k, coarse);
+      omp_set_num_threads(3);
+      const FaceSignal streamed3 = ops.project(k, coarse);
+      EXPECT_FALSE(ops.has_kernel(k));
+      EXPECT_GT(ops.kernel(k).num_entries(), 0u);
+      EXPECT_TRUE(ops.has_kernel(k));
+      const FaceSignal stored = ops.project(k, coarse);
+      omp_set_num_threads(threads);
+      ASSERT_EQ(stored.size(), streamed1.size());
+      EXPECT_EQ(0, std::memcmp(stored.data(), streamed1.data(), stored.size() * sizeof(RGB)));
+      EXPECT_EQ(0, std::memcmp(stored.data(), streamed3.data(), stored.size() * sizeof(RGB)));
+    }
+}
+
+TEST(Pyramid, KernelOfALevelWithoutOneIsRefused) {
+  const FaceHierarchy h = FaceHierarchy::planar_grid(2, 0, 0, 8, 8, 2);
+  const PyramidOps ops(h);
+  EXPECT_THROW(ops.kernel(0), InvalidArgument);
+  EXPECT_THROW(ops.kernel(2), InvalidArgument);
+  EXPECT_FALSE(ops.has_kernel(0));
+  EXPECT_NO_THROW(ops.kernel(1));
 }

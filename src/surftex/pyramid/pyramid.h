@@ -12,6 +12,9 @@
 // that received a value (Eq. 7-8), so a constant stays constant.
 #pragma once
 
+#include <atomic>
+#include <memory>
+#include <mutex>
 #include <vector>
 
 #include "surftex/core/types.h"
@@ -34,14 +37,23 @@ struct Kernel {
 /// Builds the level's kernel from geometry only (centroids, areas, sigma).
 Kernel build_kernel(const HierarchyLevel& level, double support_sigmas = 3.0);
 
-/// The level-to-level operators of one hierarchy, built once and applied to any signal.
+/// The level-to-level operators of one hierarchy, applied to any signal. A level's kernel is
+/// built the first time convolve, reduce or kernel asks for it (once, thread-safe) and kept;
+/// project uses it when it is there and otherwise searches each row as it goes (the same
+/// rows, so the same result, without holding them).
 class PyramidOps {
  public:
   explicit PyramidOps(const FaceHierarchy& h, double support_sigmas = 3.0);
+  ~PyramidOps();
+  PyramidOps(PyramidOps&&) noexcept;
 
   const FaceHierarchy& hierarchy() const { return *h_; }
   int num_levels() const { return h_->num_levels(); }
-  const Kernel& kernel(int k) const { return kernels_[k]; }
+  /// The kernel of level k >= 1, built now if it is not yet. Throws InvalidArgument for a
+  /// level without one.
+  const Kernel& kernel(int k) const;
+  /// Whether level k's kernel has been built.
+  bool has_kernel(int k) const;
 
   /// Normalised convolution at level k >= 1 (Eq. 6).
   FaceSignal convolve(int k, const FaceSignal& v) const;
@@ -51,8 +63,14 @@ class PyramidOps {
   FaceSignal project(int k, const FaceSignal& coarse) const;
 
  private:
+  struct LazyKernel {
+    std::once_flag once;
+    std::atomic<bool> built{false};
+    Kernel kernel;
+  };
   const FaceHierarchy* h_;
-  std::vector<Kernel> kernels_;  // kernels_[0] is empty: level 0 is never convolved
+  double support_;
+  std::unique_ptr<LazyKernel[]> kernels_;  // [0] is never built: level 0 is never convolved
 };
 
 struct LaplacianPyramid {
