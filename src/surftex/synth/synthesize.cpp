@@ -1,5 +1,6 @@
 #include "surftex/synth/synthesize.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -47,26 +48,33 @@ namespace {
 
 // Values of `N`'s faces around f, in the three rotations (sector shifts), written into the
 // query at offset `at`. `coarse`: read the parents of the faces from a level-(k-1) signal.
+// Rotation 0 is the neighbourhood in its own order; rotation r puts query sector (s + r) % 3
+// where candidate sector s is, a copy of rotation 0's sectors.
 void put_neighbourhood(const Neighbourhoods& N, const FaceSignal& G, Index f, bool coarse, int at, Query& q) {
   const int n = N.size, p = n / 3, dim = q.dim;
   const Index* nb = N.of(f);
-  for (int r = 0; r < 3; ++r) {
-    float* v = q.rotated.data() + r * dim + at;
-    float* w = q.weight.data() + r * dim + at;
-    for (int s = 0; s < 3; ++s)
-      for (int i = 0; i < p; ++i) {
-        // Query sector (s + r) % 3 faces candidate sector s.
-        const Index face = nb[((s + r) % 3) * p + i];
-        const int t = s * p + i;
-        if (face == kNone) {
-          q.has_wildcards = true;
-          for (int c = 0; c < 3; ++c) v[3 * t + c] = 0.f, w[3 * t + c] = 0.f;
-          continue;
-        }
-        const RGB& x = G[coarse ? parent_of(face) : face];
-        for (int c = 0; c < 3; ++c) v[3 * t + c] = x[c], w[3 * t + c] = 1.f;
-      }
+  auto value_of = [&](Index face) -> const RGB& { return G[coarse ? parent_of(face) : face]; };
+  for (int t = 0; t < n; ++t)  // (the faces lie anywhere in the signal: ask for all at once)
+    if (nb[t] != kNone) __builtin_prefetch(&value_of(nb[t]));
+  float* v0 = q.rotated.data() + at;
+  float* w0 = q.weight.data() + at;
+  for (int t = 0; t < n; ++t) {
+    const Index face = nb[t];
+    if (face == kNone) {
+      q.has_wildcards = true;
+      for (int c = 0; c < 3; ++c) v0[3 * t + c] = 0.f, w0[3 * t + c] = 0.f;
+      continue;
+    }
+    const RGB& x = value_of(face);
+    for (int c = 0; c < 3; ++c) v0[3 * t + c] = x[c], w0[3 * t + c] = 1.f;
   }
+  for (int r = 1; r < 3; ++r)
+    for (int s = 0; s < 3; ++s) {
+      const std::size_t from = static_cast<std::size_t>(3 * ((s + r) % 3) * p);
+      const std::size_t to = static_cast<std::size_t>(r * dim + at + 3 * s * p);
+      std::copy_n(v0 + from, 3 * p, q.rotated.data() + to);
+      std::copy_n(w0 + from, 3 * p, q.weight.data() + to);
+    }
 }
 
 void start_query(Query& q, int dim) {
