@@ -14,11 +14,13 @@ void fill_geometry(HierarchyLevel& L) {
   const Index nf = L.mesh.num_faces();
   L.centroid.resize(nf);
   L.area.resize(nf);
+  #pragma omp parallel for schedule(static)
   for (Index f = 0; f < nf; ++f) {
     L.centroid[f] = face_centroid(L.mesh, f);
     L.area[f] = face_area(L.mesh, f);
   }
-  double sigma = 0;
+  double sigma = 0;  // (a maximum: the same on any thread count)
+  #pragma omp parallel for schedule(static) reduction(max : sigma)
   for (Index h = 0; h < 3 * nf; ++h) {
     const Index o = L.conn.across(h);
     if (o != kNone) sigma = std::max(sigma, distance(L.centroid[he_face(h)], L.centroid[o]));
@@ -207,6 +209,7 @@ FaceHierarchy FaceHierarchy::from_base(TriMesh base, int levels, SubdivisionRule
     L.mesh = subdivide(P.mesh, P.conn, rule);
     L.conn = Connectivity(L.mesh);
     L.colour.resize(L.mesh.num_faces());
+    #pragma omp parallel for schedule(static)
     for (Index f = 0; f < P.mesh.num_faces(); ++f) {
       const FaceColour c = P.colour[f];
       const FaceColour o = c == FaceColour::kWhite ? FaceColour::kBlack : FaceColour::kWhite;
