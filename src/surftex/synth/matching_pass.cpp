@@ -118,6 +118,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   // left at c_min; adapted, 3-4% fail everywhere, and the finest level searches 1,033,097
   // times instead of 1,087,816.
   constexpr int kResearchGroup = 8;
+  constexpr std::int64_t kAhead = 8;  // positions between a commit's prefetches and its checks
   constexpr double kTargetFailures = 0.03;
   const std::int64_t B = pass.max_batch > 0 ? pass.max_batch : speculative_batch_size(n);
   const std::int64_t B_min = std::min<std::int64_t>(32, B);
@@ -182,6 +183,16 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
       return false;
     };
     for (std::int64_t i = s; i < e; ++i) {
+      // This loop runs on one thread and waits for memory (the checks read the commit
+      // positions of 36 faces anywhere in the level): ask for a later position's data now.
+      if (i + 2 * kAhead < e) __builtin_prefetch(pass.reads->of(order[i + 2 * kAhead]));
+      if (i + kAhead < e) {
+        const Index* rd = pass.reads->of(order[i + kAhead]);
+        for (int t = 0; t < size; ++t)
+          if (rd[t] != kNone) __builtin_prefetch(&face_time[rd[t]]);
+        const std::int64_t c = found[static_cast<std::size_t>(i + kAhead - s)].candidate;
+        if (c >= 0) __builtin_prefetch(&cand_time[static_cast<std::size_t>(c)]);
+      }
       if (!still_valid(i)) {
         group.assign(1, i);
         for (std::int64_t j = i + 1; j < e && static_cast<int>(group.size()) < kResearchGroup; ++j)
