@@ -154,6 +154,12 @@ Kernel plain_kernel(const HierarchyLevel& L, double support_sigmas) {
   return K;
 }
 
+// A shared mesh (../shared/data/meshes/NAME.obj) as a butterfly hierarchy of `levels` levels.
+FaceHierarchy shared_hierarchy(const char* name, int levels) {
+  return FaceHierarchy::from_base(load_mesh(test::shared_data(std::string("meshes/") + name + ".obj")), levels,
+                                  SubdivisionRule::kButterfly);
+}
+
 void expect_same_kernel(const Kernel& a, const Kernel& b) {
   ASSERT_EQ(a.offset, b.offset);
   ASSERT_EQ(a.index, b.index);
@@ -164,10 +170,7 @@ void expect_same_kernel(const Kernel& a, const Kernel& b) {
 TEST(Pyramid, KernelIsThePlainSearchBitForBitOnAnyThreadCount) {
   // A mesh with boundaries (40,768 faces) and a closed one (6,480); supports from a single face
   // to rows of ~800 on the sphere (past the size where build_kernel sorts instead of ranking).
-  const FaceHierarchy holes = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/mech_holes.obj")), 2,
-                                                       SubdivisionRule::kButterfly);
-  const FaceHierarchy sphere = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/sphere.obj")), 2,
-                                                        SubdivisionRule::kButterfly);
+  const FaceHierarchy holes = shared_hierarchy("mech_holes", 2), sphere = shared_hierarchy("sphere", 2);
   const int threads = omp_get_max_threads();
   for (const FaceHierarchy* h : {&holes, &sphere})
     for (const double support : {0.25, 1.0, 3.0, 12.0}) {
@@ -201,10 +204,7 @@ TEST(Pyramid, ProjectWithoutKernelIsTheStoredKernelsBitForBit) {
   // project searches each row as it goes until the level's kernel is built; then it reads the
   // kernel. Both must give the same bytes, on a mesh with boundaries and a closed one, and on
   // any thread count; a random signal, so that every weight and every order of the sums shows.
-  const FaceHierarchy holes = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/mech_holes.obj")), 3,
-                                                       SubdivisionRule::kButterfly);
-  const FaceHierarchy sphere = FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/sphere.obj")), 2,
-                                                        SubdivisionRule::kButterfly);
+  const FaceHierarchy holes = shared_hierarchy("mech_holes", 3), sphere = shared_hierarchy("sphere", 2);
   const int threads = omp_get_max_threads();
   for (const FaceHierarchy* h : {&holes, &sphere})
     for (int k = 1; k < h->num_levels(); ++k) {
