@@ -45,9 +45,7 @@ double max_square_within(double r) {
   while (std::sqrt(std::nextafter(x, inf)) <= r) x = std::nextafter(x, inf);
   return x;
 }
-}  // namespace
 
-namespace {
 // What a row's search reads of a face, in one record rather than three arrays.
 struct KernelNode {
   Vec3 centroid;
