@@ -169,6 +169,10 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
     const double s_exemplar = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const FaceHierarchy target = plane_target(cfg.plane, K);
     const PyramidOps ops(target);
+    // The kernels built before the clock starts, as in every baseline row: synthesis seconds
+    // are the searches and the pyramid steps. (Without them `project` searches each row as it
+    // goes, 0.2 s more at 200k faces; the e2e rows time the job as `surftex synth` runs it.)
+    for (int k = 1; k < K; ++k) ops.kernel(k);
     SynthesisOptions so;
     so.search = cfg.kind;
     so.seed = 1;
