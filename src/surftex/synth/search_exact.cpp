@@ -168,7 +168,12 @@ struct ExactSearch::Scratch {
   std::vector<std::int32_t> qa, qb;
   std::uint32_t qh[3] = {0, 0, 0}, qm[3] = {0, 0, 0};
   std::int32_t q1[3] = {0, 0, 0}, q2[3] = {0, 0, 0};
-  std::vector<std::size_t> survivors;  // lanes left after stage 2
+  struct Survivor {
+    std::uint32_t e2;     // its stage-2 bound (min over the rotations, integer steps squared)
+    std::int32_t level;   // its count level in that stage (the thresholds' index)
+    std::size_t lane;
+  };
+  std::vector<Survivor> survivors;  // lanes left after stage 2
   std::vector<std::int32_t> yq;        // the completion's rows (rp_ pairs of -2 x per rotation)
   std::uint32_t yn[3] = {0, 0, 0};     // and their sums of squares
   double yerr[3] = {0, 0, 0};          // and their rounding errors (row_bounds), in steps
@@ -176,6 +181,10 @@ struct ExactSearch::Scratch {
   // Deferred evaluation (defer, finish_deferred): the lanes that may improve the best, with
   // their bounds, measured at the end of the descent.
   bool defer = false;
+  // Whether the answer is the minimum over the candidates left whatever the order in which
+  // they are measured (the exact search: no slack, no leaf limit); the leaf scans then measure
+  // the nearest survivors first (scan_cluster, scan_cluster_masked).
+  bool free_order = false;
   struct Contender {
     double key;  // lower bound of its penalised distance
     std::size_t lane;
@@ -191,6 +200,9 @@ struct ExactSearch::Scratch {
   struct MaskedLane {
     std::size_t lane;
     float dev[3];
+    std::int32_t level;  // its count level (0 without counts)
+    float d[3];          // the completion's lower bounds of the masked distance per rotation
+    double key;          // min over the rotations of d times the level's factor
   };
   std::vector<MaskedLane> msurv;
   struct Entry {
@@ -979,10 +991,16 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     dot_block(rec2, pm_, s.qb.data(), im, e2);
     const __m512i m2 = min_with_gap(e2, _mm512_loadu_si512(rec2 + (pm_ + 1) * kLanes), s.q2);
     keep = _mm512_mask_cmple_epu32_mask(keep, m2, per_lane ? _mm512_maskz_permutexvar_epi32(kAll, level, e2thr) : e2thr);
+    if (!keep) continue;
+    alignas(64) std::uint32_t m2s[kLanes];
+    alignas(64) std::int32_t lvs[kLanes];
+    _mm512_store_si512(m2s, m2);
+    _mm512_store_si512(lvs, level);
     for (unsigned bits = keep; bits; bits &= bits - 1) {
-      const std::size_t lane = lb0 + static_cast<std::size_t>(__builtin_ctz(bits));
+      const int l = __builtin_ctz(bits);
+      const std::size_t lane = lb0 + static_cast<std::size_t>(l);
       for (int k = 0; k < rp_; k += kLanes) __builtin_prefetch(&rowq_[lane * rp_ + k]);
-      s.survivors.push_back(lane);
+      s.survivors.push_back({m2s[l], lvs[l], lane});
     }
   }
 #else
@@ -991,9 +1009,9 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     for (int l = 0; l < kLanes; ++l) {
       const std::size_t lane = static_cast<std::size_t>(b) * kLanes + l;
       if (id_[lane] < 0) continue;
-      std::uint32_t thr1 = e1all, thr2 = e2all;
+      std::uint32_t thr1 = e1all, thr2 = e2all, d = 0;
       if (per_lane) {
-        const std::uint32_t d = count_level(s.lane_counts ? lane_count_[lane] : p.counts[id_[lane]], p.c_min, K);
+        d = count_level(s.lane_counts ? lane_count_[lane] : p.counts[id_[lane]], p.c_min, K);
         thr1 = s.e1thr16[d];
         thr2 = s.e2thr16[d];
       }
@@ -1004,13 +1022,37 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
         m1 = std::min(m1, e1);
         m2 = std::min(m2, e2);
       }
-      if (m1 <= thr1 && m2 <= thr2) s.survivors.push_back(lane);
+      if (m1 <= thr1 && m2 <= thr2) s.survivors.push_back({m2, static_cast<std::int32_t>(d), lane});
     }
 #endif
-  s.lanes += s.survivors.size();
   // The survivors' whole distances from their integer rows (all D coordinates, row_bounds).
+  // An exact search takes first the survivor of smallest stage-2 bound times its level's
+  // factor, then the others in lane order, each tested again against stage 2's threshold at
+  // the current best if the best has improved since the blocks were scanned. In the first
+  // leaf, with no best yet, every member survives: the nearest one, measured first, rules out
+  // most of the others before their rows are read (the bunny at 250k faces: rows completed
+  // per finest query 284 -> 84, reference evaluations 7.7 -> 3.4; a full sort by stage-2
+  // bound alone cost more than it saved). Only speed depends on
+  // this order: the answer is the minimum of (penalised distance, candidate, rotation)
+  // whatever the order, and the test again is stage 2's own at a best that has only fallen.
+  const bool ordered = s.free_order && s.prune;
+  if (ordered && s.survivors.size() > 1) {
+    const std::vector<double>* tab = per_lane ? p.factor_sq : nullptr;
+    auto key = [tab](const Scratch::Survivor& a) { return tab ? a.e2 * (*tab)[static_cast<std::size_t>(a.level)] : double(a.e2); };
+    auto m = std::min_element(s.survivors.begin(), s.survivors.end(),
+                              [&](const Scratch::Survivor& a, const Scratch::Survivor& b) { return key(a) < key(b); });
+    std::iter_swap(s.survivors.begin(), m);
+  }
   float t = t1;
-  for (const std::size_t lane : s.survivors) {
+  const double scanned = best.penalised;
+  std::uint32_t e2now = e2all;  // without per-lane levels, stage 2's threshold at the current best
+  for (const Scratch::Survivor& sv : s.survivors) {
+    const std::size_t lane = sv.lane;
+    if (ordered && best.penalised != scanned) {
+      const std::uint32_t thr = per_lane ? (ensure_thresholds(p, best, s), s.e2thr16[sv.level]) : e2now;
+      if (sv.e2 > thr) continue;
+    }
+    ++s.lanes;
     double root[3], upper[3];
     row_bounds(lane, s, root, s.defer ? upper : nullptr);
     float dist[3];
@@ -1021,7 +1063,10 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
       defer(lane, dist, upper, q, p, s, best);
     else
       evaluate(lane, dist, q, p, s, best);
-    if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
+    if (s.prune && best.penalised != before) {
+      t = threshold_f(s.slack * best.penalised, s.fmin);
+      e2now = integer_threshold(t, qs_, d2_ + 1);
+    }
   }
 }
 
@@ -1313,8 +1358,8 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
   for (std::int32_t b = cl.first_block; b < cl.first_block + cl.num_blocks; ++b) {
     const std::size_t lb0 = static_cast<std::size_t>(b) * kLanes;
     Lanes tl;
+    std::int32_t level[kLanes] = {};
     if (per_lane) {
-      std::int32_t level[kLanes];
       lane_levels(b, p, s, K, level);
       alignas(64) float th[kLanes];
       for (int l = 0; l < kLanes; ++l) th[l] = id_[lb0 + l] < 0 ? -kInf : s.thr[level[l]];
@@ -1379,7 +1424,7 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       const int l = __builtin_ctz(bits);
       const std::size_t lane = lb0 + static_cast<std::size_t>(l);
       for (int k = 0; k < rp_; k += kLanes) __builtin_prefetch(&rowq_[lane * rp_ + k]);
-      s.msurv.push_back({lane, {dev[0][l], dev[1][l], dev[2][l]}});
+      s.msurv.push_back({lane, {dev[0][l], dev[1][l], dev[2][l]}, level[l], {}, 0});
     }
 #else
     // The same, one lane at a time.
@@ -1400,26 +1445,41 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
         in1 = in1 || step * (std::sqrt(static_cast<float>(m1)) - root1) - s.delta[r] <= rhs;
         in2 = in2 || step * (std::sqrt(static_cast<float>(m2)) - root2) - s.delta[r] <= rhs;
       }
-      if (in1 && in2) s.msurv.push_back({lane, {dev[0][l], dev[1][l], dev[2][l]}});
+      if (in1 && in2) s.msurv.push_back({lane, {dev[0][l], dev[1][l], dev[2][l]}, level[l], {}, 0});
     }
 #endif
   }
   s.lanes += s.msurv.size();
   // The survivors' |x_r - a| from their integer rows (all coordinates), less dev_r: a lower
   // bound of the masked distance for the reference's evaluation.
-  float t = t1;
-  for (const Scratch::MaskedLane& m : s.msurv) {
-    const std::size_t lane = m.lane;
+  const std::vector<double>* tab = per_lane ? p.factor_sq : nullptr;
+  for (Scratch::MaskedLane& m : s.msurv) {
     double root[3];
-    row_bounds(lane, s, root, nullptr);
-    float d[3];
+    row_bounds(m.lane, s, root, nullptr);
     for (int r = 0; r < 3; ++r) {
       const double x = std::max(0.0, root[r] - s.delta[r]);
-      d[r] = static_cast<float>(std::max(0.0, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6)) * (1.0 - 1e-6));
+      m.d[r] = static_cast<float>(std::max(0.0, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6)) * (1.0 - 1e-6));
     }
-    if (!(std::min({d[0], d[1], d[2]}) <= t)) continue;
+    m.key = std::min({m.d[0], m.d[1], m.d[2]}) * (tab ? (*tab)[static_cast<std::size_t>(m.level)] : 1.0);
+  }
+  // An exact search evaluates them in increasing lower bound of their penalised distance (in
+  // the first leaf, with no best yet, all of them are sorted; later the smallest is taken
+  // first): the nearest ones, measured first, rule out most of the others. Only speed depends
+  // on this order (see scan_cluster).
+  if (s.free_order && s.msurv.size() > 1) {
+    const auto less = [](const Scratch::MaskedLane& a, const Scratch::MaskedLane& b) {
+      return a.key < b.key || (a.key == b.key && a.lane < b.lane);
+    };
+    if (t1 < kInf)
+      std::iter_swap(s.msurv.begin(), std::min_element(s.msurv.begin(), s.msurv.end(), less));
+    else
+      std::sort(s.msurv.begin(), s.msurv.end(), less);
+  }
+  float t = t1;
+  for (const Scratch::MaskedLane& m : s.msurv) {
+    if (!(std::min({m.d[0], m.d[1], m.d[2]}) <= t)) continue;
     const double before = best.penalised;
-    evaluate(lane, d, q, p, s, best);
+    evaluate(m.lane, m.d, q, p, s, best);
     if (s.prune && best.penalised != before) t = threshold_f(s.slack * best.penalised, s.fmin);
   }
 }
@@ -1573,6 +1633,7 @@ Match ExactSearch::search(const Query& q, const Penalty& p, int max_leaves, doub
   s.exact = s.visits = s.lanes = 0;
   s.lane_counts = false;
   s.defer = false;
+  s.free_order = slack == 1 && max_leaves <= 0;
   s.slack = slack;
   s.thr_best = std::numeric_limits<double>::quiet_NaN();  // never equal: refresh on first use
   // Smallest factor a candidate can have: the table's minimum (1 for penalty_table).

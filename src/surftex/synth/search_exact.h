@@ -24,7 +24,10 @@
 // best_rotation / raw_distance, the reference's own function on the reference's own feature
 // rows, so that the chosen distances are bit-identical. An unmasked exact query evaluates at
 // once only the survivors sure to improve the best (their upper bound is below it); the others
-// wait for the end of the descent and are evaluated then if they can still win. A member is dropped when its bound times its own penalty factor
+// wait for the end of the descent and are evaluated then if they can still win. A leaf's
+// survivors are taken nearest first (the smallest stage-2 bound times its factor; in the first
+// leaf, with no best yet, that rules out most of the others before their rows are read). A
+// member is dropped when its bound times its own penalty factor
 // exceeds the best penalised distance found, a node when its bound times the table's smallest
 // factor does (factors only scale distances up). Every test is conservative: a bound b rules
 // out factor f only if sqrt(b) > sqrt(best / (f (1 - 1e-4))) + 1e-4, margins far above the
