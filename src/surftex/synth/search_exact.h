@@ -25,8 +25,9 @@
 // rows, so that the chosen distances are bit-identical. An unmasked exact query evaluates at
 // once only the survivors sure to improve the best (their upper bound is below it); the others
 // wait for the end of the descent and are evaluated then if they can still win. A leaf's
-// survivors are taken nearest first (the smallest stage-2 bound times its factor; in the first
-// leaf, with no best yet, that rules out most of the others before their rows are read). A
+// nearest survivor (the smallest stage-2 bound times its factor) is completed first and the
+// others are tested again through stage 2 at the best as it then is (in the first leaf, with
+// no best yet, that rules out most of them before their rows are read). A
 // member is dropped when its bound times its own penalty factor
 // exceeds the best penalised distance found, a node when its bound times the table's smallest
 // factor does (factors only scale distances up). Every test is conservative: a bound b rules
