@@ -104,6 +104,12 @@ inline float threshold_f(double best, double f) {
   return static_cast<double>(x) >= t ? x : std::nextafter(x, kInf);
 }
 
+// The leaf scans' order key of a survivor: its lower bound times its count level's factor
+// (`table`, the penalty's factors when the scan has per-lane levels, else none: factor 1).
+inline double order_key(double bound, const std::vector<double>* table, std::int32_t level) {
+  return table ? bound * (*table)[static_cast<std::size_t>(level)] : bound;
+}
+
 // The reference's order: lower penalised distance, then lower candidate index; a candidate
 // is taken only with a finite penalised distance (BruteForceSearch starts from infinity).
 inline void consider(Match& best, std::int64_t c, double pd, float d, int r) {
@@ -224,6 +230,9 @@ struct ExactSearch::Scratch {
   double slack = 1;   // bounds are compared with slack * best (1: exact)
   double fmin = 1;    // smallest factor any candidate can have
   bool prune = true;  // false when the penalty table or the weights do not allow pruning
+  // Whether the leaf scans take their survivors nearest first (free_order, and thresholds to
+  // rule the others out with).
+  bool ordered() const { return free_order && prune; }
   bool lane_counts = false;  // levels may be read from lane_count_ (a tracked descent)
   std::uint64_t exact = 0, visits = 0, lanes = 0;
 };
@@ -1035,23 +1044,21 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
   // bound alone cost more than it saved). Only speed depends on
   // this order: the answer is the minimum of (penalised distance, candidate, rotation)
   // whatever the order, and the test again is stage 2's own at a best that has only fallen.
-  const bool ordered = s.free_order && s.prune;
+  const bool ordered = s.ordered();
   if (ordered && s.survivors.size() > 1) {
     const std::vector<double>* tab = per_lane ? p.factor_sq : nullptr;
-    auto key = [tab](const Scratch::Survivor& a) { return tab ? a.e2 * (*tab)[static_cast<std::size_t>(a.level)] : double(a.e2); };
-    auto m = std::min_element(s.survivors.begin(), s.survivors.end(),
-                              [&](const Scratch::Survivor& a, const Scratch::Survivor& b) { return key(a) < key(b); });
+    auto m = std::min_element(s.survivors.begin(), s.survivors.end(), [tab](const Scratch::Survivor& a, const Scratch::Survivor& b) {
+      return order_key(a.e2, tab, a.level) < order_key(b.e2, tab, b.level);
+    });
     std::iter_swap(s.survivors.begin(), m);
   }
   float t = t1;
-  const double scanned = best.penalised;
+  bool improved = false;        // whether the best fell since the blocks were scanned
   std::uint32_t e2now = e2all;  // without per-lane levels, stage 2's threshold at the current best
   for (const Scratch::Survivor& sv : s.survivors) {
     const std::size_t lane = sv.lane;
-    if (ordered && best.penalised != scanned) {
-      const std::uint32_t thr = per_lane ? (ensure_thresholds(p, best, s), s.e2thr16[sv.level]) : e2now;
-      if (sv.e2 > thr) continue;
-    }
+    // (With per-lane levels, s.e2thr16 is refreshed below whenever the best falls.)
+    if (ordered && improved && sv.e2 > (per_lane ? s.e2thr16[sv.level] : e2now)) continue;
     ++s.lanes;
     double root[3], upper[3];
     row_bounds(lane, s, root, s.defer ? upper : nullptr);
@@ -1064,8 +1071,10 @@ void ExactSearch::scan_cluster(int c, const Query& q, const Penalty& p, Scratch&
     else
       evaluate(lane, dist, q, p, s, best);
     if (s.prune && best.penalised != before) {
+      improved = true;
       t = threshold_f(s.slack * best.penalised, s.fmin);
       e2now = integer_threshold(t, qs_, d2_ + 1);
+      if (per_lane) ensure_thresholds(p, best, s);
     }
   }
 }
@@ -1460,13 +1469,13 @@ void ExactSearch::scan_cluster_masked(int c, const Query& q, const Penalty& p, S
       const double x = std::max(0.0, root[r] - s.delta[r]);
       m.d[r] = static_cast<float>(std::max(0.0, x * x - static_cast<double>(m.dev[r]) * (1 + 1e-6)) * (1.0 - 1e-6));
     }
-    m.key = std::min({m.d[0], m.d[1], m.d[2]}) * (tab ? (*tab)[static_cast<std::size_t>(m.level)] : 1.0);
+    m.key = order_key(std::min({m.d[0], m.d[1], m.d[2]}), tab, m.level);
   }
   // An exact search evaluates them in increasing lower bound of their penalised distance (in
   // the first leaf, with no best yet, all of them are sorted; later the smallest is taken
   // first): the nearest ones, measured first, rule out most of the others. Only speed depends
   // on this order (see scan_cluster).
-  if (s.free_order && s.msurv.size() > 1) {
+  if (s.ordered() && s.msurv.size() > 1) {
     const auto less = [](const Scratch::MaskedLane& a, const Scratch::MaskedLane& b) {
       return a.key < b.key || (a.key == b.key && a.lane < b.lane);
     };
