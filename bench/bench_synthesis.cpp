@@ -65,7 +65,7 @@ const int kLevels = 4;
 
 std::string data_dir() {
   if (const char* d = std::getenv("SURFTEX_DATA")) return d;
-  return SURFTEX_SHARED_DATA;
+  return SURFTEX_REPO_DATA;
 }
 
 // User + system CPU seconds of the whole process so far (all threads).

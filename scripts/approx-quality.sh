@@ -11,7 +11,7 @@ BUILD=${1:-build}
 cd "$(dirname "$0")/.."
 CLI="$BUILD/surftex"
 TOOL="$BUILD/tests/report_tool"
-DATA=${SURFTEX_DATA:-../shared/data}
+DATA=${SURFTEX_DATA:-data}
 SEED=${SEED:-0}
 LEVELS=${LEVELS:-4}
 PLANE=${PLANE:-128}

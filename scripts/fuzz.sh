@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer target for the mesh readers (fuzz/) with clang + AddressSanitizer in
-# build-fuzz/, makes a seed corpus from the small meshes of shared/data converted to every
+# build-fuzz/, makes a seed corpus from the small meshes of data/ converted to every
 # format, and fuzzes for the given number of seconds (default 60).
 # Usage: scripts/fuzz.sh [SECONDS] [extra libFuzzer flags...]
 # The corpus, the crash artifacts and the log go to a fresh /tmp/surftex-fuzz-run-* directory.
@@ -8,7 +8,7 @@ set -euo pipefail
 seconds=${1:-60}
 shift || true
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-data=$(cd "$root/../shared/data/meshes" && pwd)
+data=$(cd "$root/data/meshes" && pwd)
 build=$root/build-fuzz
 
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++ \

@@ -1,14 +1,12 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-# Tests read real data from ../shared/data (beside the repo) and from the repo's data/.
-get_filename_component(SURFTEX_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
+# Tests read real data from the repo's data/ only (licences in data/LICENSES.md).
 
 function(surftex_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE surftex GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
-    SURFTEX_SHARED_DATA="${SURFTEX_SHARED_DATA}"
     SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data"
     SURFTEX_CLI="$<TARGET_FILE:surftex_cli>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
@@ -25,7 +23,7 @@ surftex_test(test_pyramid test_pyramid.cpp)
 # Not a test: prints the per-step remeshing table of docs/remeshing.md.
 add_executable(remesh_stats remesh_stats.cpp)
 target_link_libraries(remesh_stats PRIVATE surftex)
-target_compile_definitions(remesh_stats PRIVATE SURFTEX_SHARED_DATA="${SURFTEX_SHARED_DATA}")
+target_compile_definitions(remesh_stats PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
 surftex_test(test_mesh_io test_mesh_io.cpp)
 # The test writes its format copies with independent writers: assimp's exporters, CGAL's PLY/OFF.
 target_link_libraries(test_mesh_io PRIVATE assimp::assimp)

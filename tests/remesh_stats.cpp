@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   std::printf("| mesh | target | step | faces | valence 6 %% | odd | conflicts | min angle | edge cv | area cv | s |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& name : meshes) {
-    const TriMesh input = load_mesh(std::string(SURFTEX_SHARED_DATA) + "/meshes/" + name + ".obj");
+    const TriMesh input = load_mesh(std::string(SURFTEX_REPO_DATA) + "/meshes/" + name + ".obj");
     print_row(name.c_str(), 0, "input", compute_mesh_stats(input));
     for (long target : targets) {
       RemeshOptions opts;

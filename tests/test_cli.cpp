@@ -47,7 +47,7 @@ std::size_t files_in(const test::TempDir& d) {
   return n;
 }
 
-const std::string kSample = test::shared_data("textures/granite.png");
+const std::string kSample = test::data_file("textures/granite.png");
 
 // A failed command: non-zero exit, one line on stderr naming the problem, no file written.
 void expect_refusal(const std::string& args, const std::string& needle) {
@@ -118,7 +118,7 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
 TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {
   test::TempDir d;
   const std::string ply = d.file("s.ply"), png = d.file("s.png"), js = d.file("s.json");
-  const Outcome o = run("synth --sample " + quote(kSample) + " --mesh " + quote(test::shared_data("meshes/sphere.obj")) +
+  const Outcome o = run("synth --sample " + quote(kSample) + " --mesh " + quote(test::data_file("meshes/sphere.obj")) +
                             " --faces 3000 --levels 3 --out " + quote(ply) + " --out " + quote(png) + " --stats " + quote(js),
                         d);
   ASSERT_EQ(o.code, 0) << o.err;
@@ -150,7 +150,7 @@ TEST(Cli, BadInputIsRefusedCleanly) {
   expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --levels 0" + out, "levels");
   expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --levels abc" + out, "levels");
   expect_refusal("synth --sample " + quote(kSample) + " --plane -5" + out, "plane");
-  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(test::shared_data("meshes/sphere.obj")) + " --faces -3" + out, "faces");
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(test::data_file("meshes/sphere.obj")) + " --faces -3" + out, "faces");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --method magic" + out, "magic");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --search psychic" + out, "psychic");
   expect_refusal("synth --sample " + quote(kSample) + plane + out + " --stats " + quote(d.file("s.txt")), "json");
@@ -172,7 +172,7 @@ TEST(Cli, FailedRunKeepsExistingOutput) {
 
 TEST(Cli, InfoJsonHasTheIssueKeys) {
   test::TempDir d;
-  const Outcome o = run("info " + quote(test::shared_data("meshes/torus_knot.obj")) + " --faces 8000 --levels 2 --json", d);
+  const Outcome o = run("info " + quote(test::data_file("meshes/torus_knot.obj")) + " --faces 8000 --levels 2 --json", d);
   ASSERT_EQ(o.code, 0) << o.err;
   const auto j = nlohmann::json::parse(o.out);
   for (const char* part : {"input", "remeshed"}) {

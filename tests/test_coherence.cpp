@@ -27,7 +27,7 @@ namespace {
 // The centre 64 x 64 of walnut_burl (valid for K = 3).
 const Exemplar& exemplar() {
   static const Exemplar ex = [] {
-    const Image full = load_image(test::shared_data("textures/walnut_burl.png"));
+    const Image full = load_image(test::data_file("textures/walnut_burl.png"));
     Image crop(64, 64, RGB{0, 0, 0});
     const int x0 = (full.width - 64) / 2, y0 = (full.height - 64) / 2;
     for (int y = 0; y < 64; ++y)

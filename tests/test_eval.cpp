@@ -25,7 +25,7 @@ using namespace surftex;
 
 namespace {
 
-Image texture(const std::string& name) { return load_image(test::shared_data("textures/" + name)); }
+Image texture(const std::string& name) { return load_image(test::data_file("textures/" + name)); }
 
 Exemplar exemplar_of(const Image& img, int levels) {
   ExemplarOptions eo;
@@ -331,7 +331,7 @@ TEST(Eval, RefusesBadInput) {
   const Image img = texture("granite.png");
   EXPECT_THROW(result_from_image(Image(20, 20), 4), InvalidArgument);  // needs 24 px for K = 4
   EXPECT_THROW(load_result(dir.file("none.ply"), 3), IoError);
-  EXPECT_THROW(load_result(test::shared_data("meshes/sphere.obj"), 3), FormatError);
+  EXPECT_THROW(load_result(test::data_file("meshes/sphere.obj"), 3), FormatError);
   const Exemplar ex = exemplar_of(img, 3);
   EXPECT_THROW(evaluate(ex, result_from_image(img, 4)), InvalidArgument);  // levels disagree
   EvalReport r;
@@ -346,7 +346,7 @@ TEST(Eval, EveryMethodOnAMeshAndAPlaneThroughTheCli) {
   // A 24 px sample (K = 3) keeps the runs short.
   const std::string sample = dir.file("sample.png");
   save_png(resize_bilinear(texture("walnut_burl.png"), 24, 24), sample);
-  const std::string sphere = test::shared_data("meshes/sphere.obj");
+  const std::string sphere = test::data_file("meshes/sphere.obj");
   // Every method on the mesh; the plane (whose methods test_synth covers) with the paper's only.
   for (const std::string& m : method_names()) {
     for (const bool mesh : {true, false}) {

@@ -31,9 +31,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string shared_mesh(const std::string& name) { return std::string(SURFTEX_SHARED_DATA) + "/meshes/" + name; }
+std::string data_mesh(const std::string& name) { return std::string(SURFTEX_REPO_DATA) + "/meshes/" + name; }
 
-// The shared OBJ files hold only "v x y z" and "f i j k" (1-based triangles): SOURCES.md.
+// The OBJ files of data/meshes hold only "v x y z" and "f i j k" (1-based triangles): data/SOURCES.md.
 TriMesh read_obj(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("test: cannot open " + path);
@@ -107,7 +107,7 @@ double linear_to_srgb(double v) { return v <= 0.0031308 ? 12.92 * v : 1.055 * st
 // PLY
 
 TEST(Ply, BunnyReadsBackExactly) {
-  const TriMesh mesh = read_obj(shared_mesh("bunny.obj"));
+  const TriMesh mesh = read_obj(data_mesh("bunny.obj"));
   ASSERT_EQ(mesh.num_faces(), 3674);
   const FaceColours colours = varied_colours(mesh);
   TempDir dir;
@@ -149,7 +149,7 @@ TEST(Ply, BunnyReadsBackExactly) {
 
 TEST(Ply, ProjectReaderGetsTheColoursBack) {
   // mesh/io.cpp reads PLY through CGAL's soup reader, another implementation of the format.
-  const TriMesh mesh = read_obj(shared_mesh("torus_knot.obj"));
+  const TriMesh mesh = read_obj(data_mesh("torus_knot.obj"));
   const FaceColours colours = varied_colours(mesh);
   TempDir dir;
   write_ply(dir.file("k.ply"), mesh, colours);
@@ -163,7 +163,7 @@ TEST(Ply, ProjectReaderGetsTheColoursBack) {
 }
 
 TEST(Ply, RejectsBadInputBeforeWriting) {
-  const TriMesh mesh = read_obj(shared_mesh("sphere.obj"));
+  const TriMesh mesh = read_obj(data_mesh("sphere.obj"));
   TempDir dir;
   const std::string path = dir.file("x.ply");
   EXPECT_THROW(write_ply(path, mesh, FaceColours(mesh.faces.size() - 1)), InvalidArgument);
@@ -180,7 +180,7 @@ TEST(Ply, RejectsBadInputBeforeWriting) {
 // GLB
 
 TEST(Glb, StructureAccessorsAndColours) {
-  const TriMesh mesh = read_obj(shared_mesh("bunny.obj"));
+  const TriMesh mesh = read_obj(data_mesh("bunny.obj"));
   const FaceColours colours = varied_colours(mesh);
   TempDir dir;
   const std::string path = dir.file("bunny.glb");
@@ -289,7 +289,7 @@ TEST(Glb, StructureAccessorsAndColours) {
 
 TEST(Glb, OpenSurfacesAreDoubleSided) {
   // Through the 4 holes of the CAD part its inside shows: culling it would leave gaps.
-  const TriMesh open = read_obj(shared_mesh("mech_holes.obj"));
+  const TriMesh open = read_obj(data_mesh("mech_holes.obj"));
   TempDir dir;
   const std::string path = dir.file("holes.glb");
   write_glb(path, open, varied_colours(open));
@@ -319,14 +319,14 @@ TEST(Glb, MidGreyIsDecodedToLinear) {
 TEST(Glb, RejectsEmptyMeshAndWrongColourCount) {
   TempDir dir;
   EXPECT_THROW(write_glb(dir.file("e.glb"), TriMesh{}, {}), InvalidArgument);
-  const TriMesh mesh = read_obj(shared_mesh("sphere.obj"));
+  const TriMesh mesh = read_obj(data_mesh("sphere.obj"));
   EXPECT_THROW(write_glb(dir.file("e.glb"), mesh, FaceColours(3)), InvalidArgument);
   EXPECT_EQ(dir.count_entries(), 0u);
 }
 
 TEST(Export, AssimpReadsBothFiles) {
   // A second, independent reader (assimp drops PLY face colours; it keeps the GLB's COLOR_0).
-  const TriMesh mesh = read_obj(shared_mesh("mech_holes.obj"));  // open mesh, 4 holes
+  const TriMesh mesh = read_obj(data_mesh("mech_holes.obj"));  // open mesh, 4 holes
   const FaceColours colours = varied_colours(mesh);
   TempDir dir;
   write_ply(dir.file("m.ply"), mesh, colours);
@@ -356,7 +356,7 @@ TEST(Export, AssimpReadsBothFiles) {
 // Atomic writes
 
 TEST(AtomicWrite, MissingDirectoryThrowsIoErrorAndLeavesNoFile) {
-  const TriMesh mesh = read_obj(shared_mesh("sphere.obj"));
+  const TriMesh mesh = read_obj(data_mesh("sphere.obj"));
   const FaceColours colours(mesh.faces.size(), {{200, 100, 50}});
   TempDir dir;
   const std::string ply = dir.file("missing/out.ply");
@@ -375,7 +375,7 @@ TEST(AtomicWrite, MissingDirectoryThrowsIoErrorAndLeavesNoFile) {
 }
 
 TEST(AtomicWrite, FailedWriteKeepsTheGoodFile) {
-  const TriMesh mesh = read_obj(shared_mesh("sphere.obj"));
+  const TriMesh mesh = read_obj(data_mesh("sphere.obj"));
   const FaceColours colours(mesh.faces.size(), {{10, 20, 30}});
   TempDir dir;
   const std::string path = dir.file("good.ply");
@@ -443,7 +443,7 @@ PixelStats stats(const Image& img, const RGB& bg) {
 }  // namespace
 
 TEST(Render, BunnyIsFramedVariedAndDeterministic) {
-  const TriMesh mesh = read_obj(shared_mesh("bunny.obj"));
+  const TriMesh mesh = read_obj(data_mesh("bunny.obj"));
   const FaceColours colours = varied_colours(mesh);
   const RenderOptions options;  // 1024 x 1024, three-quarter view
   testing::internal::CaptureStderr();
@@ -480,7 +480,7 @@ TEST(Render, BunnyIsFramedVariedAndDeterministic) {
 TEST(Render, OrientationAndLighting) {
   // Sphere seen head-on (camera on +Z, +Y up): red where x > 0, green where y > 0. The image's
   // right half must be red and its top half green (row 0 is the top).
-  const TriMesh mesh = read_obj(shared_mesh("sphere.obj"));
+  const TriMesh mesh = read_obj(data_mesh("sphere.obj"));
   FaceSignal signal(mesh.faces.size());
   for (Index f = 0; f < mesh.num_faces(); ++f) {
     const Vec3 c = face_centroid(mesh, f);
@@ -542,7 +542,7 @@ TEST(Render, BackFacesAreLitFromTheirOwnSide) {
   EXPECT_EQ(centre_back, centre_front);
 
   // An open real mesh (4 holes): inner faces seen through the holes are never left unlit.
-  const TriMesh mesh = read_obj(shared_mesh("mech_holes.obj"));
+  const TriMesh mesh = read_obj(data_mesh("mech_holes.obj"));
   o = {};
   o.width = o.height = 256;
   const Image img = render_preview(mesh, FaceSignal(mesh.faces.size(), RGB{0.8f, 0.8f, 0.8f}), o);
@@ -551,7 +551,7 @@ TEST(Render, BackFacesAreLitFromTheirOwnSide) {
 }
 
 TEST(Render, RejectsBadInput) {
-  const TriMesh mesh = read_obj(shared_mesh("sphere.obj"));
+  const TriMesh mesh = read_obj(data_mesh("sphere.obj"));
   EXPECT_THROW(render_preview(mesh, FaceSignal(3), {}), InvalidArgument);
   EXPECT_THROW(render_preview(TriMesh{}, FaceSignal{}, {}), InvalidArgument);
   RenderOptions o;

@@ -75,10 +75,10 @@ TEST(Subdivision, ButterflyRegularStencilReproducesAPlane) {
 }
 
 TEST(Subdivision, RealMeshKeepsTopology) {
-  const TriMesh base = load_mesh(test::shared_data("meshes/sphere.obj"));
+  const TriMesh base = load_mesh(test::data_file("meshes/sphere.obj"));
   const FaceHierarchy h = FaceHierarchy::from_base(base, 3, SubdivisionRule::kButterfly);
   expect_subdivision_invariants(h, true);
-  const TriMesh holes = load_mesh(test::shared_data("meshes/mech_holes.obj"));
+  const TriMesh holes = load_mesh(test::data_file("meshes/mech_holes.obj"));
   const FaceHierarchy hh = FaceHierarchy::from_base(holes, 2, SubdivisionRule::kButterfly);
   expect_subdivision_invariants(hh, false);
   EXPECT_EQ(topology(hh.finest().mesh, hh.finest().conn).boundary_loops, 4);
@@ -241,7 +241,7 @@ TEST(Colouring, FewConflictsOnARealMesh) {
   // Conflicting edges form a T-join of the odd interior vertices, so there are at least
   // odd / 2 of them; the T-join colouring brings the scanned bunny (912 odd vertices) from
   // 655 conflicts (greedy breadth-first colouring) to 574.
-  const TriMesh bunny = load_mesh(test::shared_data("meshes/bunny.obj"));
+  const TriMesh bunny = load_mesh(test::data_file("meshes/bunny.obj"));
   const Connectivity c(bunny);
   Index odd = 0;
   for (Index v = 0; v < bunny.num_vertices(); ++v) odd += !c.is_boundary_vertex(v) && c.valence(v) % 2 == 1;

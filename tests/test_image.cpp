@@ -25,7 +25,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kTextures = std::string(SURFTEX_SHARED_DATA) + "/textures";
+const std::string kTextures = std::string(SURFTEX_REPO_DATA) + "/textures";
 std::string texture(const std::string& name) { return kTextures + "/" + name; }
 
 // A fresh directory under the system temp dir, removed with everything in it at the end.
@@ -181,7 +181,7 @@ TEST(LoadImage, EveryTextureMatchesLibpng) {
     ASSERT_FALSE(ref.empty());
     ASSERT_EQ(img.width, w);
     ASSERT_EQ(img.height, h);
-    EXPECT_EQ(img.width, img.height);  // every texture is square (SOURCES.md)
+    EXPECT_EQ(img.width, img.height);  // every texture is square (data/SOURCES.md)
     ASSERT_EQ(img.pixels.size(), static_cast<std::size_t>(w) * h);
     std::size_t mismatches = 0;
     float lo = 1, hi = 0;

@@ -1,5 +1,5 @@
-// Mesh reading and repair (mesh/io.h, mesh/repair.h) on the real meshes of shared/data/meshes
-// (expected numbers from SOURCES.md), on copies written in every format by independent writers
+// Mesh reading and repair (mesh/io.h, mesh/repair.h) on the real meshes of data/meshes
+// (expected numbers from data/SOURCES.md), on copies written in every format by independent writers
 // (assimp's exporters, CGAL's PLY/OFF writers), and on broken copies of those.
 #include <gtest/gtest.h>
 
@@ -28,12 +28,12 @@
 namespace surftex {
 namespace {
 
-using test::shared_data;
+using test::data_file;
 using test::TempDir;
 using Kernel = CGAL::Simple_cartesian<double>;
 using SurfaceMesh = CGAL::Surface_mesh<Kernel::Point_3>;
 
-std::string mesh_path(const std::string& name) { return shared_data("meshes/" + name); }
+std::string mesh_path(const std::string& name) { return data_file("meshes/" + name); }
 
 void write_all(const std::string& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary);
@@ -46,7 +46,7 @@ double signed_volume(const TriMesh& m) {
   return v / 6;
 }
 
-// ---- every mesh of shared/data loads with the topology SOURCES.md states ------------------------
+// ---- every mesh of data/ loads with the topology data/SOURCES.md states ------------------------
 
 struct Expected {
   const char* file;
@@ -76,7 +76,7 @@ TEST_P(DataMeshes, LoadsWithStatedTopology) {
   EXPECT_EQ(t.genus, e.genus);
   EXPECT_EQ(t.boundary_loops, e.loops);
   EXPECT_EQ(t.components, e.components);
-  // SOURCES.md: no degenerate, duplicate or unreferenced items; consistent (outward) orientation.
+  // data/SOURCES.md: no degenerate, duplicate or unreferenced items; consistent (outward) orientation.
   EXPECT_EQ(report.degenerate_faces, 0);
   EXPECT_EQ(report.duplicate_faces, 0);
   // assimp's OBJ loader gives each face corner its own vertex: welding brings back the file's.
@@ -94,7 +94,7 @@ INSTANTIATE_TEST_SUITE_P(SharedData, DataMeshes,
                                            Expected{"mech_holes.obj", 5246, 10192, 0, 4, 1},
                                            // 529 vertices + 1 copy of the split non-manifold vertex;
                                            // the handle then is its own edge-connected component:
-                                           // body, handle, lid, spout (SOURCES.md: 4 edge-connected).
+                                           // body, handle, lid, spout (data/SOURCES.md: 4 edge-connected).
                                            Expected{"teapot_unclean.obj", 530, 992, 0, 6, 4}),
                          [](const auto& info) {
                            std::string n = info.param.file;
@@ -115,8 +115,8 @@ TEST(Repair, TeapotNonManifoldVertexIsSplit) {
   std::vector<Index> sizes(count, 0);
   for (Index l : label) ++sizes[l];
   std::sort(sizes.begin(), sizes.end());
-  EXPECT_EQ(sizes, (std::vector<Index>{128, 128, 240, 496}));  // SOURCES.md, edge-connected
-  // The split vertex sits where SOURCES.md says the handle meets the body: two vertices there.
+  EXPECT_EQ(sizes, (std::vector<Index>{128, 128, 240, 496}));  // data/SOURCES.md, edge-connected
+  // The split vertex sits where data/SOURCES.md says the handle meets the body: two vertices there.
   int at_junction = 0;
   for (const Vec3& p : m.positions) at_junction += distance(p, Vec3{-11.07, -3.375, 0}) < 1e-2;
   EXPECT_EQ(at_junction, 2);

@@ -61,7 +61,7 @@ void expect_constant_kept(const FaceHierarchy& h) {
 }  // namespace
 
 TEST(Pyramid, ExactReconstructionOfRealSampleOnBothGrids) {
-  const Image img = load_image(test::shared_data("textures/marble_pink.png"));
+  const Image img = load_image(test::data_file("textures/marble_pink.png"));
   const Exemplar ex(img, ExemplarOptions{});
   ASSERT_EQ(ex.num_grids(), 2);
   for (int g = 0; g < 2; ++g) {
@@ -73,10 +73,10 @@ TEST(Pyramid, ExactReconstructionOfRealSampleOnBothGrids) {
 }
 
 TEST(Pyramid, ExactReconstructionOnSubdividedRealMesh) {
-  const TriMesh base = load_mesh(test::shared_data("meshes/sphere.obj"));
+  const TriMesh base = load_mesh(test::data_file("meshes/sphere.obj"));
   const FaceHierarchy h = FaceHierarchy::from_base(base, 3, SubdivisionRule::kButterfly);
   // A real sample painted on the surface: the sample's values by a planar projection.
-  const Image img = load_image(test::shared_data("textures/granite.png"));
+  const Image img = load_image(test::data_file("textures/granite.png"));
   FaceSignal s(h.finest().num_faces());
   for (Index f = 0; f < h.finest().num_faces(); ++f) {
     const Vec3& c = h.finest().centroid[f];
@@ -91,7 +91,7 @@ TEST(Pyramid, ConstantStaysConstantOnGrids) {
 }
 
 TEST(Pyramid, ConstantStaysConstantOnMeshWithBoundary) {
-  const TriMesh base = load_mesh(test::shared_data("meshes/mech_holes.obj"));
+  const TriMesh base = load_mesh(test::data_file("meshes/mech_holes.obj"));
   const FaceHierarchy h = FaceHierarchy::from_base(base, 2, SubdivisionRule::kButterfly);
   expect_constant_kept(h);
 }
@@ -154,9 +154,9 @@ Kernel plain_kernel(const HierarchyLevel& L, double support_sigmas) {
   return K;
 }
 
-// A shared mesh (../shared/data/meshes/NAME.obj) as a butterfly hierarchy of `levels` levels.
+// A mesh of the repo (data/meshes/NAME.obj) as a butterfly hierarchy of `levels` levels.
 FaceHierarchy shared_hierarchy(const char* name, int levels) {
-  return FaceHierarchy::from_base(load_mesh(test::shared_data(std::string("meshes/") + name + ".obj")), levels,
+  return FaceHierarchy::from_base(load_mesh(test::data_file(std::string("meshes/") + name + ".obj")), levels,
                                   SubdivisionRule::kButterfly);
 }
 

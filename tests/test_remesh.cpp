@@ -27,7 +27,7 @@ using namespace surftex;
 
 namespace {
 
-TriMesh load(const std::string& name) { return load_mesh(test::shared_data("meshes/" + name + ".obj")); }
+TriMesh load(const std::string& name) { return load_mesh(test::data_file("meshes/" + name + ".obj")); }
 
 // Six times the signed volume (positive for a closed mesh whose faces face outward).
 double signed_volume6(const TriMesh& m) {
@@ -301,14 +301,14 @@ TEST(MeshStats, SphereAndMechHoles) {
   EXPECT_EQ(s.valence_histogram.at(6), 800);
   EXPECT_EQ(s.odd_valence, 12);
   EXPECT_GE(s.coloring_conflicts, 6);
-  EXPECT_NEAR(s.min_angle_deg, 54.1, 0.1);  // SOURCES.md
+  EXPECT_NEAR(s.min_angle_deg, 54.1, 0.1);  // data/SOURCES.md
 
   const MeshStats h = compute_mesh_stats(load("mech_holes"));
   EXPECT_EQ(h.boundary_loops, 4);
   EXPECT_EQ(h.genus, 0);
   EXPECT_EQ(h.vertices, 5246);
   EXPECT_EQ(h.interior_vertices, 5246 - 304);
-  EXPECT_NEAR(h.min_angle_deg, 2.1, 0.1);  // SOURCES.md
+  EXPECT_NEAR(h.min_angle_deg, 2.1, 0.1);  // data/SOURCES.md
 
   const MeshStats t = compute_mesh_stats(load("torus_knot"));
   EXPECT_EQ(t.genus, 1);

@@ -28,7 +28,7 @@ namespace {
 // A small real sample: the centre 32 x 32 of burlwood (valid for K = 3: 32 = 8 * 2^2).
 const Image& small_sample() {
   static const Image img = [] {
-    const Image full = load_image(test::shared_data("textures/burlwood.png"));
+    const Image full = load_image(test::data_file("textures/burlwood.png"));
     Image crop(32, 32, RGB{0, 0, 0});
     for (int y = 0; y < 32; ++y)
       for (int x = 0; x < 32; ++x) crop.pixels[y * 32 + x] = full.pixels[(y + 16) * full.width + (x + 16)];
@@ -445,7 +445,7 @@ TEST(SearchSynthesis, ExactEqualsBruteOnARealMeshWithHoles) {
   eo.levels = 1;
   const Exemplar ex(small_sample(), eo);
   const FaceHierarchy h =
-      FaceHierarchy::from_base(load_mesh(test::shared_data("meshes/mech_holes.obj")), 1, SubdivisionRule::kButterfly);
+      FaceHierarchy::from_base(load_mesh(test::data_file("meshes/mech_holes.obj")), 1, SubdivisionRule::kButterfly);
   ASSERT_GT(h.finest().conn.num_boundary_loops(), 0);
   expect_identical(run(ex, h, SearchKind::kBrute, 3, 2), run(ex, h, SearchKind::kExact, 3, 2), "mech_holes");
 }

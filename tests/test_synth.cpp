@@ -28,7 +28,7 @@ struct Run {
 
 Image sample_of(const std::string& name, int& levels) {
   std::vector<std::string> warnings;
-  return prepare_sample(load_image(test::shared_data("textures/" + name)), levels, warnings);
+  return prepare_sample(load_image(test::data_file("textures/" + name)), levels, warnings);
 }
 
 std::unique_ptr<Run> run_plane(const Image& sample, int levels, int n, SynthesisOptions opt) {
@@ -224,8 +224,8 @@ TEST(Synthesis, JobOutputDoesNotDependOnThreads) {
     const int saved = omp_get_max_threads();
     omp_set_num_threads(threads);
     SynthJob job;
-    job.sample = test::shared_data("textures/burlwood.png");
-    job.mesh = test::shared_data("meshes/sphere.obj");
+    job.sample = test::data_file("textures/burlwood.png");
+    job.mesh = test::data_file("meshes/sphere.obj");
     job.faces = 3000;
     job.levels = 3;
     job.synthesis.search = kind;

@@ -14,7 +14,7 @@
 
 namespace surftex::test {
 
-inline std::string shared_data(const std::string& rel) { return std::string(SURFTEX_SHARED_DATA) + "/" + rel; }
+inline std::string data_file(const std::string& rel) { return std::string(SURFTEX_REPO_DATA) + "/" + rel; }
 inline std::string repo_data(const std::string& rel) { return std::string(SURFTEX_REPO_DATA) + "/" + rel; }
 
 /// A fresh empty directory under the system temp dir, removed when the object dies.
