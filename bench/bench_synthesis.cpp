@@ -37,6 +37,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/core/hash.h"
 #include "surftex/eval/metrics.h"
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/image/image.h"
@@ -81,22 +82,6 @@ double peak_rss_mib() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;  // Linux: kilobytes
 }
 
-std::uint64_t fnv1a(const void* data, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < n; ++i) {
-    h ^= p[i];
-    h *= 1099511628211ull;
-  }
-  return h;
-}
-
-// The FNV-1a hash of n bytes as 16 hex digits (the benchmarks' label and output_hash).
-std::string hash_hex(const void* data, std::size_t n) {
-  char hex[17];
-  std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(data, n)));
-  return hex;
-}
 
 // What names a run in the --summary file.
 json run_identity(const std::string& name, const std::string& texture, int px, const std::string& target, SearchKind kind,

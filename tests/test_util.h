@@ -15,7 +15,6 @@
 namespace surftex::test {
 
 inline std::string data_file(const std::string& rel) { return std::string(SURFTEX_REPO_DATA) + "/" + rel; }
-inline std::string repo_data(const std::string& rel) { return std::string(SURFTEX_REPO_DATA) + "/" + rel; }
 
 /// A fresh empty directory under the system temp dir, removed when the object dies.
 class TempDir {
