@@ -219,16 +219,16 @@ void run_end_to_end(benchmark::State& state, SearchKind kind, const std::string&
     std::filesystem::remove(out);
     const std::string hex = hash_hex(bytes.data(), bytes.size());
     state.SetLabel(hex);
-    state.SetIterationTime(rep.seconds_total);
-    state.counters["s_total"] = rep.seconds_total;
-    state.counters["s_remesh"] = rep.seconds_remesh;
-    state.counters["s_synthesis"] = rep.seconds_synthesis;
+    state.SetIterationTime(rep.stats.seconds.total);
+    state.counters["s_total"] = rep.stats.seconds.total;
+    state.counters["s_remesh"] = rep.stats.seconds.remesh;
+    state.counters["s_synthesis"] = rep.stats.seconds.synthesis;
     state.counters["cpu_total"] = cpu_total;
-    state.counters["faces"] = static_cast<double>(rep.faces_per_level.back());
-    state.counters["candidates"] = static_cast<double>(rep.analysis_faces_per_level.back());
+    state.counters["faces"] = static_cast<double>(rep.stats.faces_per_level.back());
+    state.counters["candidates"] = static_cast<double>(rep.stats.analysis_faces_per_level.back());
     state.counters["peak_rss_mib"] = peak_rss_mib();
     state.counters["threads"] = omp_get_max_threads();
-    state.counters["w1"] = rep.histogram_w1;
+    state.counters["w1"] = rep.stats.histogram_w1;
     if (!g_summary.empty())
       append_summary(state, run_identity(name, "walnut_burl.png", 128, "bunny 1M", kind, hex),
                      {"s_total", "s_remesh", "s_synthesis", "cpu_total", "faces", "candidates", "peak_rss_mib", "threads", "w1"}, {});

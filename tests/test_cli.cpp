@@ -156,6 +156,18 @@ TEST(Cli, BadInputIsRefusedCleanly) {
   expect_refusal("synth --sample " + quote(kSample) + plane + out + " --stats " + quote(d.file("s.txt")), "json");
   expect_refusal("frobnicate", "frobnicate");
   expect_refusal("info /nonexistent/m.obj", "/nonexistent/m.obj");
+  // Every range is the library's (core/limits.h): the same message whatever the caller.
+  const std::string sphere = quote(test::data_file("meshes/sphere.obj"));
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + sphere + " --faces 0" + out, "--faces must be positive");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 0" + out, "--plane needs a positive size");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --levels 9" + out, "--levels must be between 1 and 8");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --penalty 0.5" + out, "--penalty must be a number in [1, 1e6]");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --passes 17" + out, "--passes must be between 1 and 16");
+  expect_refusal("synth --sample " + quote(kSample) + " --plane 16 --search approx --approx-from 0" + out, "--approx-from");
+  expect_refusal("info " + sphere + " --faces 1000 --levels 9", "--levels must be between 1 and 8");
+  expect_refusal("info " + sphere + " --faces -1", "--faces must be positive");
+  expect_refusal("eval --sample " + quote(kSample) + " --result " + quote(kSample) + " --levels 0", "--levels must be between 1 and 8");
+  expect_refusal("eval --sample " + quote(kSample) + " --result " + quote(kSample) + " --bins 0", "bins");
 }
 
 TEST(Cli, FailedRunKeepsExistingOutput) {

@@ -337,6 +337,40 @@ TEST(Eval, RefusesBadInput) {
   EvalReport r;
   EXPECT_THROW(add_synth_stats(r, "{"), FormatError);
   EXPECT_THROW(add_synth_stats(r, "{\"levels\": 3}"), FormatError);
+  EXPECT_THROW(add_synth_stats(r, "{\"reuse\": [], \"levels\": \"three\"}"), FormatError);
+}
+
+// synth writes its --stats with to_json and eval reads them with parse_synth_stats: one record.
+TEST(Eval, SynthStatsRoundTrip) {
+  SynthStats s;
+  s.levels = 3;
+  s.faces_per_level = {10, 40, 160};
+  s.analysis_faces_per_level = {5, 20, 80};
+  s.seconds = {0.5, 1.25, 2.0, 3.5, 0.25, 7.5};
+  s.histogram_w1 = 4.75;
+  s.seed = 18446744073709551615ull;
+  s.method = "paper";
+  s.search = "approx";
+  s.approx_from_level = 2;
+  s.penalty_base = 2;
+  s.passes = 2;
+  s.sample = {"a.png", 64, 48, 48};
+  s.mesh = "m.obj";
+  s.reuse = {{1, 3, 1.5, 0.25}, {2, 7, 2.5, 0.125}};
+  s.seconds_per_level = {0.1, 0.2, 0.3};
+  s.searches_per_level = {10, 45, 170};
+  s.warnings = {"w"};
+  const std::string text = to_json(s);
+  const SynthStats t = parse_synth_stats(text);
+  EXPECT_EQ(to_json(t), text);
+  EXPECT_EQ(t.seed, s.seed);
+  ASSERT_EQ(t.reuse.size(), 2u);
+  EXPECT_EQ(t.reuse[1].never_used, 0.125);
+  EXPECT_EQ(t.approx_from_level, 2);
+  EXPECT_EQ(t.mesh, std::optional<std::string>("m.obj"));
+  s.mesh.reset();
+  s.plane = 96;
+  EXPECT_EQ(parse_synth_stats(to_json(s)).plane, 96);
 }
 
 // ---------------------------------------------------------------- every method end to end

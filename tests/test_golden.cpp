@@ -32,14 +32,16 @@ struct Golden {
   const char* hash;
 };
 
+void PrintTo(const Golden& g, std::ostream* os) { *os << g.name; }
+
 std::string run_job(const Golden& g, const test::TempDir& d, int threads) {
   const int saved = omp_get_max_threads();
   omp_set_num_threads(threads);
   SynthJob job;
   job.sample = test::data_file(std::string("textures/") + g.sample);
   if (g.mesh) job.mesh = test::data_file(std::string("meshes/") + g.mesh);
-  job.plane = g.plane;
-  job.faces = g.faces;
+  if (g.plane > 0) job.plane = g.plane;
+  if (g.faces > 0) job.faces = g.faces;
   job.levels = g.levels;
   job.synthesis.seed = 11;
   job.synthesis.search = g.search;

@@ -1,5 +1,7 @@
-// surftex command-line tool: a thin layer that maps flags onto the library's options structs
-// (src/surftex/pipeline/job.h and friends). The only translation unit that includes CLI11.
+// surftex command-line tool: a thin layer that maps flags onto the library's job structs
+// (src/surftex/pipeline/job.h, info.h, eval/evaluate.h). The only translation unit that
+// includes CLI11. It checks no ranges: the library validates every number once
+// (core/limits.h) and its message is printed as it is.
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -10,9 +12,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/eval/evaluate.h"
-#include "surftex/mesh/io.h"
-#include "surftex/mesh/mesh_stats.h"
-#include "surftex/mesh/remesh.h"
+#include "surftex/pipeline/info.h"
 #include "surftex/pipeline/job.h"
 
 namespace {
@@ -72,32 +72,15 @@ int run_synth(const surftex::SynthJob& job_in, bool quiet) {
   job.stage = [progress](const std::string& s) { progress->stage(s); };
   const surftex::SynthJobReport r = surftex::run_synth_job(job);
   if (!quiet) {
-    std::fprintf(stderr, "surftex: done in %.2f s (histogram W1 %.2f)\n", r.seconds_total, r.histogram_w1);
+    std::fprintf(stderr, "surftex: done in %.2f s (histogram W1 %.2f)\n", r.stats.seconds.total, r.stats.histogram_w1);
     for (const std::string& w : r.written) std::printf("%s\n", w.c_str());
   }
   return 0;
 }
 
-int run_info(const std::string& path, std::int64_t faces, int levels, bool json) {
-  using namespace surftex;
-  auto t0 = Clock::now();
-  const TriMesh mesh = load_mesh(path);
-  MeshStats in = compute_mesh_stats(mesh);
-  in.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  MeshStats out;
-  const bool remeshed = faces > 0;
-  if (remeshed) {
-    if (levels < 1 || levels > 8) throw InvalidArgument("--levels must be between 1 and 8");
-    t0 = Clock::now();
-    RemeshOptions ro;
-    ro.target_faces = base_target_faces(faces, levels);
-    const TriMesh base = remesh_to_base(mesh, ro);
-    out = compute_mesh_stats(base);
-    out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-  }
-  const std::string s = json ? info_json(in, remeshed ? &out : nullptr) : info_text(in, remeshed ? &out : nullptr);
-  std::fputs(s.c_str(), stdout);
-  if (!s.empty() && s.back() != '\n') std::fputc('\n', stdout);
+int run_info(const surftex::InfoJob& job, bool json) {
+  const surftex::InfoReport r = surftex::run_info_job(job);
+  std::fputs((json ? surftex::to_json(r) : surftex::to_text(r)).c_str(), stdout);
   return 0;
 }
 
@@ -122,22 +105,24 @@ int main(int argc, char** argv) {
   bool quiet = false;
   CLI::App* synth = app.add_subcommand("synth", "synthesise a texture on a mesh or a plane");
   synth->add_option("--sample", job.sample, "sample image (PNG or JPEG)")->required();
+  int plane = 0;
+  std::int64_t faces = 0;
+  double scale = 0;
   auto* o_mesh = synth->add_option("--mesh", mesh_path, "surface to texture (OBJ, PLY, OFF, STL, glTF, GLB)");
-  auto* o_plane = synth->add_option("--plane", job.plane, "synthesise an N x N planar texture instead")->check(CLI::PositiveNumber);
+  auto* o_plane = synth->add_option("--plane", plane, "synthesise an N x N planar texture instead");
   o_mesh->excludes(o_plane);
-  auto* o_faces = synth->add_option("--faces", job.faces, "faces at the finest level (default 100000)")->check(CLI::PositiveNumber);
-  auto* o_scale = synth->add_option("--scale", job.scale, "the sample's width on the surface, in mesh units")->check(CLI::PositiveNumber);
+  auto* o_faces = synth->add_option("--faces", faces, "faces at the finest level (default 100000)");
+  auto* o_scale = synth->add_option("--scale", scale, "the sample's width on the surface, in mesh units");
   o_faces->excludes(o_scale);
-  synth->add_option("--levels", job.levels, "pyramid levels K")->check(CLI::Range(1, 8))->capture_default_str();
+  synth->add_option("--levels", job.levels, "pyramid levels K")->capture_default_str();
   synth->add_option("--seed", job.synthesis.seed, "random seed (same seed, same output)")->capture_default_str();
   synth->add_option("--method", method, "paper")->capture_default_str();
   synth->add_option("--search", search, "nearest-neighbour search: exact, brute (reference) or approx")->capture_default_str();
   synth->add_option("--approx-from", job.synthesis.coherent_from_level,
                     "--search approx: levels from this one on choose among coherent candidates only")
-      ->check(CLI::Range(1, 8))
       ->capture_default_str();
-  synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->check(CLI::Range(1, 16))->capture_default_str();
-  synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->check(CLI::Range(1.0, 1e6))->capture_default_str();
+  synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->capture_default_str();
+  synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
   synth->add_option("--out", job.outputs, "output file(s): .ply, .glb, .png (repeatable)")->required();
   std::string stats;
@@ -145,14 +130,13 @@ int main(int argc, char** argv) {
   synth->add_flag("--quiet,-q", quiet, "no progress or messages");
 
   // surftex info
-  std::string info_path;
+  surftex::InfoJob ijob;
   std::int64_t info_faces = 0;
-  int info_levels = 4;
   bool info_json = false;
   CLI::App* info = app.add_subcommand("info", "mesh statistics, and those of the remeshed base with --faces");
-  info->add_option("mesh", info_path, "mesh file")->required();
-  info->add_option("--faces", info_faces, "finest face count to remesh for")->check(CLI::PositiveNumber);
-  info->add_option("--levels", info_levels, "levels K (base target = faces / 4^(K-1))")->check(CLI::Range(1, 8))->capture_default_str();
+  info->add_option("mesh", ijob.mesh, "mesh file")->required();
+  auto* o_info_faces = info->add_option("--faces", info_faces, "finest face count to remesh for");
+  info->add_option("--levels", ijob.levels, "levels K (base target = faces / 4^(K-1))")->capture_default_str();
   info->add_flag("--json", info_json, "print JSON");
 
   // surftex eval
@@ -164,11 +148,12 @@ int main(int argc, char** argv) {
   eval->add_option("--sample", ejob.sample, "the sample image given to synth")->required();
   eval->add_option("--result", ejob.result, "result: PLY with face colours (from synth) or planar PNG")->required();
   eval->add_option("--stats", eval_stats, "synth --stats JSON of the run (copies reuse; sets --levels)");
-  eval->add_option("--levels", ejob.levels, "pyramid levels K (default: the stats file's, else 4)")->check(CLI::Range(1, 8));
+  int eval_levels = 0;
+  auto* o_eval_levels = eval->add_option("--levels", eval_levels, "pyramid levels K (default: the stats file's, else 4)");
   eval->add_option("--neighbourhood", eval_nsizes, "faces per neighbourhood, as given to synth");
   eval->add_option("--queries", ejob.options.max_queries, "neighbourhood error: at most N result faces per level (0: all)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
-  eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->check(CLI::Range(1, 64))->capture_default_str();
+      ->capture_default_str();
+  eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->capture_default_str();
   eval->add_flag("--json", eval_json, "print JSON");
 
   if (argc > 1 && argv[1][0] != '-') {
@@ -191,15 +176,22 @@ int main(int argc, char** argv) {
   try {
     if (synth->parsed()) {
       if (!mesh_path.empty()) job.mesh = mesh_path;
+      if (o_plane->count()) job.plane = plane;
+      if (o_faces->count()) job.faces = faces;
+      if (o_scale->count()) job.scale = scale;
       if (!stats.empty()) job.stats = stats;
       job.neighbourhood_sizes = nsizes;
       job.synthesis.method = surftex::parse_method(method);
       job.synthesis.search = surftex::parse_search_kind(search);
       return run_synth(job, quiet);
     }
-    if (info->parsed()) return run_info(info_path, info_faces, info_levels, info_json);
+    if (info->parsed()) {
+      if (o_info_faces->count()) ijob.faces = info_faces;
+      return run_info(ijob, info_json);
+    }
     if (eval->parsed()) {
       if (!eval_stats.empty()) ejob.stats = eval_stats;
+      if (o_eval_levels->count()) ejob.levels = eval_levels;
       ejob.neighbourhood_sizes = eval_nsizes;
       return run_eval(ejob, eval_json);
     }

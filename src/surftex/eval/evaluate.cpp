@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "surftex/core/error.h"
+#include "surftex/core/limits.h"
 #include "surftex/eval/emd.h"
 #include "surftex/eval/metrics.h"
 #include "surftex/hierarchy/neighbourhood.h"
@@ -184,28 +185,7 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
   return rep;
 }
 
-void add_synth_stats(EvalReport& rep, const std::string& text) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw FormatError(std::string("synth stats: not JSON (") + e.what() + ")");
-  }
-  if (!j.is_object() || !j.contains("reuse") || !j["reuse"].is_array())
-    throw FormatError("synth stats: no 'reuse' array; give the file written by surftex synth --stats");
-  try {
-    rep.has_stats = true;
-    rep.method = j.value("method", std::string());
-    if (j.contains("seconds") && j["seconds"].contains("total")) rep.synth_seconds = j["seconds"]["total"].get<double>();
-    if (j.contains("histogram_w1")) rep.synth_histogram_w1 = j["histogram_w1"].get<double>();
-    rep.reuse.clear();
-    for (const auto& r : j["reuse"])
-      rep.reuse.push_back({r.at("level").get<int>(), r.at("max").get<double>(), r.at("mean").get<double>(),
-                           r.at("never_used").get<double>()});
-  } catch (const nlohmann::json::exception& e) {
-    throw FormatError(std::string("synth stats: unexpected content (") + e.what() + ")");
-  }
-}
+void add_synth_stats(EvalReport& rep, const std::string& text) { rep.synth = parse_synth_stats(text); }
 
 namespace {
 std::string read_text(const std::string& path) {
@@ -220,21 +200,17 @@ std::string read_text(const std::string& path) {
 EvalReport run_eval_job(const EvalJob& job) {
   if (job.sample.empty()) throw InvalidArgument("no sample image given: pass --sample IMAGE");
   if (job.result.empty()) throw InvalidArgument("no result given: pass --result FILE (.ply or .png)");
-  if (job.levels < 0 || job.levels > 8) throw InvalidArgument("--levels must be between 1 and 8");
-  std::string stats_text;
-  int K = job.levels;
+  if (job.levels) check_levels(*job.levels);
+  std::optional<SynthStats> stats;
   if (job.stats) {
-    stats_text = read_text(*job.stats);
-    if (K == 0) {
-      try {
-        K = nlohmann::json::parse(stats_text).value("levels", 0);
-      } catch (const nlohmann::json::exception&) {
-        throw FormatError("synth stats '" + *job.stats + "': not JSON");
-      }
+    try {
+      stats = parse_synth_stats(read_text(*job.stats));
+    } catch (const FormatError& e) {
+      throw FormatError("'" + *job.stats + "': " + e.what());
     }
   }
-  if (K == 0) K = 4;
-  if (K < 1 || K > 8) throw InvalidArgument("--levels must be between 1 and 8 (got " + std::to_string(K) + ")");
+  int K = job.levels ? *job.levels : stats && stats->levels != 0 ? stats->levels : 4;
+  check_levels(K);
   std::vector<std::string> warnings;
   const Image sample = prepare_sample(load_image(job.sample), K, warnings);
   ExemplarOptions eo;
@@ -244,13 +220,7 @@ EvalReport run_eval_job(const EvalJob& job) {
   const ResultTexture r = load_result(job.result, K);
   EvalReport rep = evaluate(ex, r, job.options);
   rep.warnings = warnings;
-  if (job.stats) {
-    try {
-      add_synth_stats(rep, stats_text);
-    } catch (const FormatError& e) {
-      throw FormatError("'" + *job.stats + "': " + e.what());
-    }
-  }
+  rep.synth = std::move(stats);
   return rep;
 }
 
@@ -288,12 +258,12 @@ std::string eval_json(const EvalReport& r) {
   }
   j["band_energy_ratio"] = ber;  // k = 1..K-1
   j["neighbourhood_error"] = ne;  // per measured level, coarsest first
-  if (r.has_stats) {
-    j["method"] = r.method;
-    j["synth_seconds"] = r.synth_seconds;
-    j["synth_histogram_w1"] = r.synth_histogram_w1;
+  if (r.synth) {
+    j["method"] = r.synth->method;
+    j["synth_seconds"] = r.synth->seconds.total;
+    j["synth_histogram_w1"] = r.synth->histogram_w1;
     auto ru = nlohmann::ordered_json::array();
-    for (const ReuseEval& u : r.reuse) ru.push_back({{"level", u.level}, {"max", u.max}, {"mean", u.mean}, {"never_used", u.never_used}});
+    for (const LevelReuse& u : r.synth->reuse) ru.push_back({{"level", u.level}, {"max", u.max}, {"mean", u.mean}, {"never_used", u.never_used}});
     j["reuse"] = ru;
   }
   j["warnings"] = r.warnings;
@@ -321,10 +291,10 @@ std::string eval_text(const EvalReport& r) {
       add("%5d  %17s  %19.2f  %lld/%lld\n", l.level, "-", l.neighbourhood_error, static_cast<long long>(l.measured),
           static_cast<long long>(l.complete));
   }
-  if (r.has_stats) {
-    add("synth: method %s, %.1f s\n", r.method.c_str(), r.synth_seconds);
+  if (r.synth) {
+    add("synth: method %s, %.1f s\n", r.synth->method.c_str(), r.synth->seconds.total);
     add("level  reuse max  reuse mean  never used\n");
-    for (const ReuseEval& u : r.reuse) add("%5d  %9.0f  %10.3f  %10.3f\n", u.level, u.max, u.mean, u.never_used);
+    for (const LevelReuse& u : r.synth->reuse) add("%5d  %9.0f  %10.3f  %10.3f\n", u.level, u.max, u.mean, u.never_used);
   }
   for (const std::string& w : r.warnings) add("warning: %s\n", w.c_str());
   return s;

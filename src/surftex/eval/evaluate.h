@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "surftex/eval/result.h"
+#include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/synth/search.h"
 
@@ -37,12 +38,6 @@ struct LevelEval {
   std::int64_t measured = 0;  ///< of those, measured (see EvalOptions::max_queries)
 };
 
-/// Per-level reuse of analysis faces, copied from a synth --stats file.
-struct ReuseEval {
-  int level = 0;
-  double max = 0, mean = 0, never_used = 0;
-};
-
 struct EvalReport {
   int levels = 0;
   bool multilevel = false;
@@ -54,11 +49,8 @@ struct EvalReport {
   int emd_bins = 0;
   std::int64_t emd_bins_result = 0, emd_bins_sample = 0;  ///< non-empty bins
   std::vector<LevelEval> per_level;
-  // From a synth --stats file (add_synth_stats).
-  bool has_stats = false;
-  std::string method;
-  double synth_seconds = kNaN, synth_histogram_w1 = kNaN;
-  std::vector<ReuseEval> reuse;
+  /// The synth --stats record of the run, when given (add_synth_stats).
+  std::optional<SynthStats> synth;
   std::vector<std::string> warnings;
   double seconds = 0;
 };
@@ -68,7 +60,7 @@ struct EvalReport {
 /// \throw InvalidArgument levels that disagree, options out of range.
 EvalReport evaluate(const Exemplar& exemplar, const ResultTexture& result, const EvalOptions& options = {});
 
-/// Copies method, time and per-level reuse from the JSON a `surftex synth --stats` run wrote.
+/// Reads the JSON a `surftex synth --stats` run wrote into report.synth (parse_synth_stats).
 /// \throw FormatError text that is not such a document.
 void add_synth_stats(EvalReport& report, const std::string& stats_json);
 
@@ -77,7 +69,7 @@ struct EvalJob {
   std::string sample;  ///< the sample image given to synth
   std::string result;  ///< .ply with face colours, or a planar .png
   std::optional<std::string> stats;
-  int levels = 0;  ///< K; 0: the stats file's, else 4
+  std::optional<int> levels;  ///< K; none: the stats file's, else 4
   std::vector<int> neighbourhood_sizes;  ///< as synth's --neighbourhood (empty: 12, 36, ...)
   EvalOptions options;
 };

@@ -3,4 +3,5 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/eval/emd.cpp
   src/surftex/eval/result.cpp
   src/surftex/eval/evaluate.cpp
+  src/surftex/eval/synth_stats.cpp
 )

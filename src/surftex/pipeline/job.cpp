@@ -9,10 +9,10 @@
 #include <filesystem>
 #include <future>
 #include <memory>
-#include <nlohmann/json.hpp>
 
 #include "surftex/core/atomic_file.h"
 #include "surftex/core/error.h"
+#include "surftex/core/limits.h"
 #include "surftex/eval/metrics.h"
 #include "surftex/image/image.h"
 #include "surftex/mesh/export.h"
@@ -51,24 +51,23 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 void validate(const SynthJob& job) {
   if (job.sample.empty()) throw InvalidArgument("no sample image given: pass --sample IMAGE");
-  if (job.mesh && job.plane > 0) throw InvalidArgument("give either --mesh or --plane, not both");
-  if (!job.mesh && job.plane <= 0) {
-    if (job.plane < 0) throw InvalidArgument("--plane needs a positive size in pixels (got " + std::to_string(job.plane) + ")");
-    throw InvalidArgument("nothing to texture: pass --mesh FILE or --plane N");
+  if (job.mesh && job.plane) throw InvalidArgument("give either --mesh or --plane, not both");
+  if (!job.mesh && !job.plane) throw InvalidArgument("nothing to texture: pass --mesh FILE or --plane N");
+  if (job.plane) {
+    if (*job.plane <= 0) throw InvalidArgument("--plane needs a positive size in pixels (got " + std::to_string(*job.plane) + ")");
+    if (*job.plane > kMaxPlane)
+      throw InvalidArgument("--plane " + std::to_string(*job.plane) + " is too large (at most " + std::to_string(kMaxPlane) + ")");
+    if (job.faces || job.scale) throw InvalidArgument("--faces and --scale apply to --mesh; --plane N sets the size itself");
   }
-  if (job.plane > 16384) throw InvalidArgument("--plane " + std::to_string(job.plane) + " is too large (at most 16384)");
-  if (job.faces < 0) throw InvalidArgument("--faces must be positive (got " + std::to_string(job.faces) + ")");
-  if (job.faces > 0 && job.scale > 0) throw InvalidArgument("give either --faces or --scale, not both");
-  if (job.faces > 50'000'000) throw InvalidArgument("--faces " + std::to_string(job.faces) + " is too many (at most 50000000)");
-  if (job.scale < 0 || !std::isfinite(job.scale)) throw InvalidArgument("--scale must be a positive length in mesh units");
-  if (job.plane > 0 && (job.faces > 0 || job.scale > 0))
-    throw InvalidArgument("--faces and --scale apply to --mesh; --plane N sets the size itself");
-  if (job.levels < 1 || job.levels > 8)
-    throw InvalidArgument("--levels must be between 1 and 8 (got " + std::to_string(job.levels) + ")");
-  if (job.synthesis.passes < 1 || job.synthesis.passes > 16)
-    throw InvalidArgument("--passes must be between 1 and 16 (got " + std::to_string(job.synthesis.passes) + ")");
-  if (!(job.synthesis.penalty_base >= 1.0) || !std::isfinite(job.synthesis.penalty_base))
-    throw InvalidArgument("--penalty must be a number >= 1 (1 turns the count penalty off)");
+  if (job.faces && job.scale) throw InvalidArgument("give either --faces or --scale, not both");
+  if (job.faces) check_faces(*job.faces);
+  if (job.scale && !(*job.scale > 0 && std::isfinite(*job.scale)))
+    throw InvalidArgument("--scale must be a positive length in mesh units");
+  check_levels(job.levels);
+  check_range(job.synthesis.passes, 1, kMaxPasses, "--passes must be between 1 and " + std::to_string(kMaxPasses));
+  check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,
+              "--penalty must be a number in [1, 1e6] (1 turns the count penalty off)");
+  check_levels(job.synthesis.coherent_from_level, "--approx-from");
   if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.ply, .glb or .png)");
   for (const std::string& o : job.outputs) {
     const std::string e = extension_of(o);
@@ -87,8 +86,9 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   validate(job);
   const auto t_start = std::chrono::steady_clock::now();
   SynthJobReport rep;
+  SynthStats& st = rep.stats;
   auto warn = [&](const std::string& w) {
-    rep.warnings.push_back(w);
+    st.warnings.push_back(w);
     if (job.warn) job.warn(w);
   };
   auto stage = [&](const char* s) {
@@ -109,7 +109,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     surface = load_mesh(*job.mesh, MeshReadOptions{}, &mr);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
   }
-  rep.seconds_load = seconds_since(t0);
+  st.seconds.load = seconds_since(t0);
 
   // --- analysis, on a second thread while the surface is remeshed: the exemplar and its
   // search structures depend on the sample alone, and the remesh runs on one thread (CGAL,
@@ -141,9 +141,8 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   t0 = std::chrono::steady_clock::now();
   FaceHierarchy target;
   if (job.mesh) {
-    std::int64_t finest = job.faces;
-    if (finest == 0 && job.scale > 0) finest = faces_for_scale(surface, job.scale, sample.width);
-    if (finest == 0) finest = kDefaultFaces;
+    const std::int64_t finest =
+        job.faces ? *job.faces : job.scale ? faces_for_scale(surface, *job.scale, sample.width) : kDefaultFaces;
     RemeshOptions ro;
     ro.target_faces = base_target_faces(finest, K);
     TriMesh base = remesh_to_base(surface, ro);
@@ -152,30 +151,30 @@ SynthJobReport run_synth_job(const SynthJob& job) {
       warn("the remeshed base has " + std::to_string(target.base_colour_conflicts()) +
            " two-colouring conflicts (odd-valence vertices); their faces get an approximate pyramid");
   } else {
-    target = plane_target(job.plane, K);
+    target = plane_target(*job.plane, K);
   }
   const PyramidOps target_ops(target);
-  rep.seconds_remesh = seconds_since(t0);
+  st.seconds.remesh = seconds_since(t0);
 
   // --- analysis (usually done by now)
   stage("analysis");
   const Analysis A = analysis.get();
   const Exemplar& ex = *A.ex;
-  rep.seconds_analysis = A.seconds;
+  st.seconds.analysis = A.seconds;
 
   // --- synthesis
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
   const SynthesisResult R =
       synthesize(ex, target, target_ops, job.synthesis, A.searches.level.empty() ? nullptr : &A.searches);
-  rep.seconds_synthesis = seconds_since(t0);
+  st.seconds.synthesis = seconds_since(t0);
 
-  rep.levels = K;
+  st.levels = K;
   for (int k = 0; k < K; ++k) {
-    rep.faces_per_level.push_back(target.level(k).num_faces());
-    rep.analysis_faces_per_level.push_back(static_cast<std::int64_t>(ex.candidates(k).size()));
+    st.faces_per_level.push_back(target.level(k).num_faces());
+    st.analysis_faces_per_level.push_back(static_cast<std::int64_t>(ex.candidates(k).size()));
   }
-  rep.histogram_w1 = 255.0 * histogram_w1(R.G.back(), target.finest().area, ex.face_values(K - 1), {});
+  st.histogram_w1 = 255.0 * histogram_w1(R.G.back(), target.finest().area, ex.face_values(K - 1), {});
 
   // --- write
   stage("write");
@@ -191,30 +190,22 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     } else if (job.mesh) {
       save_png(render_preview(fine, colours), out);
     } else {
-      save_png(plane_image(target, R.G.back(), job.plane), out);
+      save_png(plane_image(target, R.G.back(), *job.plane), out);
     }
     rep.written.push_back(out);
   }
-  rep.seconds_write = seconds_since(t0);
-  rep.seconds_total = seconds_since(t_start);
+  st.seconds.write = seconds_since(t0);
+  st.seconds.total = seconds_since(t_start);
 
-  nlohmann::ordered_json j;
-  j["levels"] = rep.levels;
-  j["faces_per_level"] = rep.faces_per_level;
-  j["analysis_faces_per_level"] = rep.analysis_faces_per_level;
-  j["seconds"] = {{"load", rep.seconds_load},         {"remesh", rep.seconds_remesh},
-                  {"analysis", rep.seconds_analysis}, {"synthesis", rep.seconds_synthesis},
-                  {"write", rep.seconds_write},       {"total", rep.seconds_total}};
-  j["histogram_w1"] = rep.histogram_w1;
-  j["seed"] = job.synthesis.seed;
-  j["method"] = to_string(job.synthesis.method);
-  j["search"] = to_string(job.synthesis.search);
-  if (job.synthesis.search == SearchKind::kApprox) j["approx_from_level"] = job.synthesis.coherent_from_level;
-  j["penalty_base"] = job.synthesis.penalty_base;
-  j["passes"] = job.synthesis.passes;
-  j["sample"] = {{"path", job.sample}, {"width", raw.width}, {"height", raw.height}, {"used_px", sample.width}};
-  if (job.mesh) j["mesh"] = *job.mesh; else j["plane"] = job.plane;
-  nlohmann::ordered_json reuse = nlohmann::ordered_json::array();
+  st.seed = job.synthesis.seed;
+  st.method = to_string(job.synthesis.method);
+  st.search = to_string(job.synthesis.search);
+  if (job.synthesis.search == SearchKind::kApprox) st.approx_from_level = job.synthesis.coherent_from_level;
+  st.penalty_base = job.synthesis.penalty_base;
+  st.passes = job.synthesis.passes;
+  st.sample = {job.sample, raw.width, raw.height, sample.width};
+  st.mesh = job.mesh;
+  st.plane = job.plane.value_or(0);
   for (int k = 0; k < K; ++k) {
     const auto& c = R.levels[k].counts;
     if (c.empty()) continue;
@@ -222,16 +213,13 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     std::size_t unused = 0;
     double sum = 0;
     for (std::uint32_t x : c) mx = std::max(mx, x), unused += x == 0, sum += x;
-    reuse.push_back({{"level", k}, {"max", mx}, {"mean", sum / c.size()}, {"never_used", static_cast<double>(unused) / c.size()}});
+    st.reuse.push_back({k, static_cast<double>(mx), sum / c.size(), static_cast<double>(unused) / c.size()});
   }
-  j["reuse"] = reuse;
-  j["seconds_per_level"] = nlohmann::ordered_json::array();
-  for (int k = 0; k < K; ++k) j["seconds_per_level"].push_back(R.levels[k].seconds);
-  // One per face and pass, plus the speculative results searched again (docs/search.md).
-  j["searches_per_level"] = nlohmann::ordered_json::array();
-  for (int k = 0; k < K; ++k) j["searches_per_level"].push_back(R.levels[k].searches);
-  j["warnings"] = rep.warnings;
-  rep.stats_json = j.dump(2) + "\n";
+  for (int k = 0; k < K; ++k) {
+    st.seconds_per_level.push_back(R.levels[k].seconds);
+    st.searches_per_level.push_back(R.levels[k].searches);
+  }
+  rep.stats_json = to_json(st);
   if (job.stats) {
     write_file_atomically(*job.stats, rep.stats_json);
     rep.written.push_back(*job.stats);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/eval/synth_stats.h"
 #include "surftex/synth/synthesize.h"
 
 namespace surftex {
@@ -16,9 +17,9 @@ namespace surftex {
 struct SynthJob {
   std::string sample;                 ///< PNG or JPEG
   std::optional<std::string> mesh;    ///< a surface ...
-  int plane = 0;                      ///< ... or an N x N planar texture (N > 0)
-  std::int64_t faces = 0;             ///< faces at the finest level (0: see scale)
-  double scale = 0;                   ///< the sample's width on the surface, mesh units (0: unset)
+  std::optional<int> plane;           ///< ... or an N x N planar texture
+  std::optional<std::int64_t> faces;  ///< faces at the finest level (none: see scale)
+  std::optional<double> scale;        ///< the sample's width on the surface, mesh units
   int levels = 4;
   std::vector<int> neighbourhood_sizes;  ///< empty: 12 at level 0, 36 above
   SynthesisOptions synthesis;
@@ -34,15 +35,9 @@ struct SynthJob {
 inline constexpr std::int64_t kDefaultFaces = 100000;
 
 struct SynthJobReport {
-  int levels = 0;
-  std::vector<std::int64_t> faces_per_level;
-  std::vector<std::int64_t> analysis_faces_per_level;  ///< candidates (both grids) per level
-  double seconds_load = 0, seconds_remesh = 0, seconds_analysis = 0, seconds_synthesis = 0,
-         seconds_write = 0, seconds_total = 0;
-  double histogram_w1 = 0;  ///< 0-255 units (see eval/metrics.h)
-  std::vector<std::string> warnings;
-  std::vector<std::string> written;
-  std::string stats_json;   ///< the --stats document
+  SynthStats stats;                  ///< levels, faces, timings, W1, reuse, warnings (--stats)
+  std::vector<std::string> written;  ///< the files written, in order
+  std::string stats_json;            ///< to_json(stats): the --stats document
 };
 
 /// Checks the job (flags that contradict each other, unknown output types, unwritable

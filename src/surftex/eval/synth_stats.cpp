@@ -1,0 +1,83 @@
+#include "surftex/eval/synth_stats.h"
+
+#include <nlohmann/json.hpp>
+
+#include "surftex/core/error.h"
+
+namespace surftex {
+
+std::string to_json(const SynthStats& s) {
+  nlohmann::ordered_json j;
+  j["levels"] = s.levels;
+  j["faces_per_level"] = s.faces_per_level;
+  j["analysis_faces_per_level"] = s.analysis_faces_per_level;
+  j["seconds"] = {{"load", s.seconds.load},         {"remesh", s.seconds.remesh},
+                  {"analysis", s.seconds.analysis}, {"synthesis", s.seconds.synthesis},
+                  {"write", s.seconds.write},       {"total", s.seconds.total}};
+  j["histogram_w1"] = s.histogram_w1;
+  j["seed"] = s.seed;
+  j["method"] = s.method;
+  j["search"] = s.search;
+  if (s.approx_from_level) j["approx_from_level"] = *s.approx_from_level;
+  j["penalty_base"] = s.penalty_base;
+  j["passes"] = s.passes;
+  j["sample"] = {{"path", s.sample.path}, {"width", s.sample.width}, {"height", s.sample.height}, {"used_px", s.sample.used_px}};
+  if (s.mesh) j["mesh"] = *s.mesh; else j["plane"] = s.plane;
+  nlohmann::ordered_json reuse = nlohmann::ordered_json::array();
+  for (const LevelReuse& r : s.reuse)
+    reuse.push_back({{"level", r.level}, {"max", r.max}, {"mean", r.mean}, {"never_used", r.never_used}});
+  j["reuse"] = reuse;
+  j["seconds_per_level"] = s.seconds_per_level;
+  j["searches_per_level"] = s.searches_per_level;
+  j["warnings"] = s.warnings;
+  return j.dump(2) + "\n";
+}
+
+SynthStats parse_synth_stats(const std::string& text) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(std::string("synth stats: not JSON (") + e.what() + ")");
+  }
+  if (!j.is_object() || !j.contains("reuse") || !j["reuse"].is_array())
+    throw FormatError("synth stats: no 'reuse' array; give the file written by surftex synth --stats");
+  SynthStats s;
+  try {
+    auto get = [&j](const char* key, auto& out) {
+      if (j.contains(key) && !j[key].is_null()) j[key].get_to(out);
+    };
+    get("levels", s.levels);
+    get("faces_per_level", s.faces_per_level);
+    get("analysis_faces_per_level", s.analysis_faces_per_level);
+    if (j.contains("seconds") && j["seconds"].is_object()) {
+      const auto& t = j["seconds"];
+      s.seconds = {t.value("load", 0.0),      t.value("remesh", 0.0), t.value("analysis", 0.0),
+                   t.value("synthesis", 0.0), t.value("write", 0.0),  t.value("total", 0.0)};
+    }
+    get("histogram_w1", s.histogram_w1);
+    get("seed", s.seed);
+    get("method", s.method);
+    get("search", s.search);
+    if (j.contains("approx_from_level")) s.approx_from_level = j["approx_from_level"].get<int>();
+    get("penalty_base", s.penalty_base);
+    get("passes", s.passes);
+    if (j.contains("sample") && j["sample"].is_object()) {
+      const auto& a = j["sample"];
+      s.sample = {a.value("path", std::string()), a.value("width", 0), a.value("height", 0), a.value("used_px", 0)};
+    }
+    if (j.contains("mesh")) s.mesh = j["mesh"].get<std::string>();
+    get("plane", s.plane);
+    for (const auto& r : j["reuse"])
+      s.reuse.push_back({r.at("level").get<int>(), r.at("max").get<double>(), r.at("mean").get<double>(),
+                         r.at("never_used").get<double>()});
+    get("seconds_per_level", s.seconds_per_level);
+    get("searches_per_level", s.searches_per_level);
+    get("warnings", s.warnings);
+  } catch (const nlohmann::json::exception& e) {
+    throw FormatError(std::string("synth stats: unexpected content (") + e.what() + ")");
+  }
+  return s;
+}
+
+}  // namespace surftex

@@ -1,0 +1,44 @@
+#include "surftex/pipeline/info.h"
+
+#include <chrono>
+
+#include "surftex/core/error.h"
+#include "surftex/mesh/io.h"
+#include "surftex/mesh/remesh.h"
+#include "surftex/core/limits.h"
+
+namespace surftex {
+
+namespace {
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+}  // namespace
+
+void validate(const InfoJob& job) {
+  if (job.mesh.empty()) throw InvalidArgument("no mesh given: pass a mesh file (surftex info MESH)");
+  if (job.faces) check_faces(*job.faces);
+  check_levels(job.levels);
+}
+
+InfoReport run_info_job(const InfoJob& job) {
+  validate(job);
+  InfoReport rep;
+  auto t0 = std::chrono::steady_clock::now();
+  const TriMesh mesh = load_mesh(job.mesh);
+  rep.input = compute_mesh_stats(mesh);
+  rep.input.seconds = seconds_since(t0);
+  if (job.faces) {
+    t0 = std::chrono::steady_clock::now();
+    RemeshOptions ro;
+    ro.target_faces = base_target_faces(*job.faces, job.levels);
+    rep.remeshed = compute_mesh_stats(remesh_to_base(mesh, ro));
+    rep.remeshed->seconds = seconds_since(t0);
+  }
+  return rep;
+}
+
+std::string to_json(const InfoReport& r) { return info_json(r.input, r.remeshed ? &*r.remeshed : nullptr) + "\n"; }
+std::string to_text(const InfoReport& r) { return info_text(r.input, r.remeshed ? &*r.remeshed : nullptr); }
+
+}  // namespace surftex
