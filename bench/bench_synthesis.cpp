@@ -156,7 +156,7 @@ void run_synthesis(benchmark::State& state, const Config& cfg) {
     const PyramidOps ops(target);
     // The kernels built before the clock starts, as in every baseline row: synthesis seconds
     // are the searches and the pyramid steps. (Without them `project` searches each row as it
-    // goes, 0.2 s more at 200k faces; the e2e rows time the job as `surftex synth` runs it.)
+    // goes, which costs a little more; the e2e rows time the job as `surftex synth` runs it.)
     for (int k = 1; k < K; ++k) ops.kernel(k);
     SynthesisOptions so;
     so.search = cfg.kind;

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # make approx-quality: what `--search approx` (coherent candidates, synth/coherence.h) costs in
-# quality against `--search exact`, measured with `surftex eval` on every shared texture
+# quality against `--search exact`, measured with `surftex eval` on every texture of data/
 # (planar, PLANE x PLANE, samples reduced to at most SAMPLE_MAX px like make report) and on
 # the bunny (FACES finest faces, walnut_burl), same seed. Writes $OUT (default
 # BUILD/approx_quality.md): per case synthesis seconds, histogram W1 and 3-D EMD, the mean

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# make report: every method on every shared texture (planar) and on two meshes, all with the
+# make report: every method on every texture of data/ (planar) and on two meshes, all with the
 # same seed, measured with `surftex eval`; writes report/index.html (images next to it),
 # report/summary.md (the tables of docs/evaluation.md) and report/metrics.tsv.
 #

@@ -174,7 +174,7 @@ TEST(CoherentSynthesis, SameBytesOnOneAndTwoThreadsAndCloseToExact) {
   EXPECT_EQ(0, std::memcmp(a1.G.back().data(), a2.G.back().data(), a1.G.back().size() * sizeof(RGB)));
 
   // Quality against the exact search (measured: W1 and neighbourhood error within a few per
-  // cent; docs/search.md has the figures on every shared texture).
+  // cent; bench/history/approx_quality_036451f.tsv has the figures on every texture of data/).
   const SynthesisResult e = run(plane, SearchKind::kExact, 2);
   const std::vector<RGB> vals = exemplar().face_values(2);
   const double w1a = 255 * histogram_w1(a1.G.back(), plane.finest().area, vals, {});

@@ -90,7 +90,7 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
     CandidateSet& cs = cands_[k];
     cs.neighbourhood = sizes_[k];
     cs.dim = 3 * sizes_[k];
-    // Only faces with a complete neighbourhood are candidates (paper-notes "Boundaries"), and
+    // Only faces with a complete neighbourhood are candidates (docs/method.md "Neighbourhoods", boundaries), and
     // only where that neighbourhood lies on the image.
     auto on_image = [&](Index f) {
       const Vec3& c = L.centroid[f];

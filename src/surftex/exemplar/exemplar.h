@@ -15,14 +15,14 @@
 namespace surftex {
 
 /// The smallest number of base rows r for which level 0 of the sample grid still has faces
-/// with a complete neighbourhood (paper-notes: a 12 x 12 sample with K = 3 has r = 3).
+/// with a complete neighbourhood (docs/method.md: a 12 x 12 sample with K = 3 has r = 3).
 inline constexpr int kMinBaseRows = 3;
 
 /// Valid sample sizes are m = r * 2^(K-1) with r >= kMinBaseRows (section 4.6).
 int smallest_valid_sample_size(int levels);
 
 /// Makes any image a valid sample for K levels: centre-crops to a square and resamples to the
-/// nearest valid m (paper-notes: "crop or resample it to a valid size and say so"). Lowers
+/// nearest valid m (docs/method.md: "crop or resample it to a valid size and say so"). Lowers
 /// `levels` when the image is too small for it (down to `min_levels`); throws InvalidArgument
 /// naming the smallest valid size when even that is not possible. Each change made is appended
 /// to `warnings` as one line.

@@ -44,7 +44,7 @@ class FaceHierarchy {
   /// Throws TopologyError for a non-manifold base, InvalidArgument for levels < 1.
   static FaceHierarchy from_base(TriMesh base, int levels, SubdivisionRule rule);
 
-  /// A planar regular triangular grid (section 4.6, paper-notes "Sample image to triangular
+  /// A planar regular triangular grid (section 4.6, docs/method.md "Sample image to triangular
   /// grids"): `base_rows` rows of equilateral triangles of height (y1 - y0) / base_rows covering
   /// the rectangle [x0, x1] x [y0, y1] in the z = 0 plane (every triangle of the lattice whose
   /// vertices lie in the rectangle), refined by midpoint splits into K levels, so level k has

@@ -9,7 +9,7 @@
 //
 // Each of the p positions of sector a is a fixed walk of "opposite / next / prev" halfedge
 // steps from the face's halfedge 0; sectors b and c are the same walks from halfedges 1 and 2
-// (paper-notes "Neighbourhoods"). The walks are derived once from a regular planar grid. On a
+// (docs/method.md "Neighbourhoods"). The walks are derived once from a regular planar grid. On a
 // regular patch this is exact; at an irregular vertex it produces the gaps and overlaps the
 // paper ignores; a walk that has to cross a boundary marks the position missing (kNone).
 #pragma once

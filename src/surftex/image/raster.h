@@ -1,4 +1,4 @@
-// Images <-> per-face signals of planar hierarchy levels (paper section 4.6, paper-notes
+// Images <-> per-face signals of planar hierarchy levels (paper section 4.6, docs/method.md
 // "Sample image to triangular grids").
 //
 // Geometry convention (that of FaceHierarchy::planar_grid): x to the right, y UP, z = 0, one

@@ -19,9 +19,9 @@ namespace surftex {
 
 namespace {
 // v.resize(n), with the storage advised for transparent huge pages before it is zero-filled:
-// where a 4 KiB page fault is slow (~10 us on our virtual machines) filling the 54M-entry
-// arrays of a 1M-face level took 1.2 s; with 2 MiB pages 0.03 s, up to 0.6 s when the kernel
-// must first assemble them.
+// on virtual machines where a 4 KiB page fault is slow, filling the tens of millions of
+// entries of a 1M-face level's kernel is dominated by page faults, and 2 MiB pages take most
+// of them away.
 template <class T>
 void resize_huge_pages(std::vector<T>& v, std::size_t n) {
   v.reserve(n);

@@ -1,5 +1,5 @@
 // Gaussian and Laplacian pyramids of per-face signals on a FaceHierarchy (paper sections
-// 4.1, 4.4, 4.5, 4.7; indexing as in paper-notes "Pyramid indexing").
+// 4.1, 4.4, 4.5, 4.7; indexing as in docs/method.md "Pyramid indexing").
 //
 //   G[k-1] = reduce(G[k])        = downsample(convolve_k(G[k]))        (Eq. 3)
 //   L[k]   = G[k] - project(G[k-1])                                    (Eq. 4, index fixed)

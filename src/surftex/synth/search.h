@@ -6,7 +6,7 @@
 //     d_r(A) = sum over sectors s, positions q, channels of  w * (S[(s + r) % 3][q] - A[s][q])^2
 // with w = 0 at missing positions, and the candidate's distance is min over r of d_r (the
 // "three rotations" of section 4.6). The penalty multiplies the Euclidean distance by
-// base^(c[j] - c_min) (paper-notes "Sampling"), that is the squared distance by
+// base^(c[j] - c_min) (docs/method.md "Sampling"), that is the squared distance by
 // base^(2 (c[j] - c_min)). The chosen candidate minimises the penalised squared distance;
 // ties go to the lowest candidate index, then the lowest rotation.
 #pragma once

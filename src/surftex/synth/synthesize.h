@@ -1,5 +1,5 @@
 // Coarse-to-fine texture synthesis on a face hierarchy (paper section 5, Algorithms 1 and 2,
-// as paper-notes.md fixes them), and the baselines the paper compares against, sharing the
+// as docs/method.md rules), and the baselines the paper compares against, sharing the
 // hierarchy, pyramids, neighbourhoods and search (only what differs is written per method).
 #pragma once
 
@@ -58,8 +58,8 @@ struct SynthesisOptions {
   /// SearchKind::kApprox only: from this level on (never below 1) a face chooses among its
   /// coherent candidates (coherence.h: what its neighbours' sources predict, ~100 faces)
   /// instead of all; the levels below get the (1 + e)-approximate full search. Decision: 1,
-  /// all but the coarsest, the fastest (the 1M-face bunny in ~30 s); K - 1 keeps the coarse
-  /// levels' structure closer to the exact result at ~25% more time (docs/search.md).
+  /// all but the coarsest, the fastest; K - 1 keeps the coarse levels' structure closer to
+  /// the exact result at more time (docs/search.md, "Approximate search").
   int coherent_from_level = 1;
   /// Called every `progress_every` faces and at the end of each level (from the calling thread).
   ProgressCallback progress;
