@@ -147,7 +147,9 @@ TEST(Eval, SampleAgainstItselfIsPerfect) {
   const Image img = texture("burlwood.png");
   const Exemplar ex = exemplar_of(img, 4);
   const EvalReport r = evaluate(ex, result_from_image(img, 4));
-  EXPECT_NEAR(r.histogram_w1, 0.0, 1e-9);  // the same values, weights normalised differently
+  EXPECT_NEAR(r.histogram_w1_grid, 0.0, 1e-9);  // the same values, weights normalised differently
+  EXPECT_EQ(r.histogram_w1, 0.0);                // the same pixels
+  EXPECT_EQ(r.element_size_error, 0.0);
   EXPECT_EQ(r.histogram_emd_rgb, 0.0);
   ASSERT_EQ(r.per_level.size(), 4u);
   for (const LevelEval& l : r.per_level) {
@@ -196,9 +198,11 @@ TEST(Eval, ShiftByTenGivesTheClippedMeanShift) {
       mean_diff += double(moved[i][c]) - orig[i][c];
     }
   mean_diff *= 255.0 / (3.0 * orig.size());
-  EXPECT_NEAR(r.histogram_w1, mean_diff, 1e-4);
+  EXPECT_NEAR(r.histogram_w1_grid, mean_diff, 1e-4);
   // And that is the pixels' clipped shift up to the resampling at face centroids.
-  EXPECT_NEAR(r.histogram_w1, pixel_shift, 0.1);
+  EXPECT_NEAR(r.histogram_w1_grid, pixel_shift, 0.1);
+  // Against the sample's own pixels it is the clipped shift itself (every pixel moved up).
+  EXPECT_NEAR(r.histogram_w1, pixel_shift, 1e-4);
 
   // EMD bounds: Jensen (the distance of the bin-centre means) below, the plan that moves each
   // face from its bin to its shifted bin above; bins recomputed here from the documented rule.
@@ -419,7 +423,71 @@ TEST(Eval, EveryMethodOnAMeshAndAPlaneThroughTheCli) {
       EXPECT_LT(w1, 60.0) << m;
       // The PLY holds 8-bit colours, the stats the float ones: at most half a code apart on
       // average, plus what the 8-bit rounding moves in the 1-D distance.
-      EXPECT_NEAR(w1, stats["histogram_w1"].get<double>(), 0.6) << m;
+      EXPECT_NEAR(ev["histogram_w1_grid"].get<double>(), stats["histogram_w1"].get<double>(), 0.6) << m;
     }
   }
+}
+
+// ---------------------------------------------------------------- element-size error
+
+namespace {
+// Squares of `block` px, alternately grey levels lo and hi (a checkerboard), n x n px.
+Image checkerboard(int n, int block, float lo = 0.2f, float hi = 0.8f) {
+  Image img(n, n);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      const float v = ((x / block + y / block) % 2) ? hi : lo;
+      img.at(x, y) = RGB{v, v, v};
+    }
+  return img;
+}
+}  // namespace
+
+TEST(Elements, OtsuSplitsTwoModes) {
+  const float t = otsu_threshold(checkerboard(32, 4, 0.2f, 0.8f));
+  EXPECT_GT(t, 0.2f);
+  EXPECT_LT(t, 0.8f);
+}
+
+TEST(Elements, BlurKeepsAConstantAndIsSymmetric) {
+  const Image c = blurred_grey(Image(9, 7, RGB{0.25f, 0.5f, 0.75f}));
+  for (const RGB& p : c.pixels) EXPECT_NEAR(p[0], 0.5f, 1e-6f);
+  Image dot(9, 9, RGB{0, 0, 0});
+  dot.at(4, 4) = RGB{1, 1, 1};
+  const Image b = blurred_grey(dot);
+  EXPECT_FLOAT_EQ(b.at(3, 4)[0], b.at(5, 4)[0]);
+  EXPECT_FLOAT_EQ(b.at(4, 3)[0], b.at(3, 4)[0]);
+}
+
+// Squares twice as wide have four times the area: log2 sizes 2 apart in both phases.
+TEST(Elements, TwiceTheElementWidthScoresTwo) {
+  const ElementReport r = element_size_error(checkerboard(64, 8), checkerboard(128, 16));
+  EXPECT_NEAR(r.sample.bright, 6.0, 0.05);  // 64-pixel squares (the blur moves no border pixel)
+  EXPECT_NEAR(r.sample.dark, 6.0, 0.05);
+  EXPECT_NEAR(r.result.bright, 8.0, 0.05);
+  EXPECT_NEAR(r.error, 2.0, 0.05);
+}
+
+// Windows of the sample's size: a verbatim 2 x 2 tiling of the sample scores 0, though its
+// regions run across the tiles' borders.
+TEST(Elements, TilingTheSampleScoresZero) {
+  const Image s = texture("gravel.png");
+  Image crop(64, 64), tiled(128, 128);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) crop.at(x, y) = s.at(x + 40, y + 40);
+  for (int y = 0; y < 128; ++y)
+    for (int x = 0; x < 128; ++x) tiled.at(x, y) = crop.at(x % 64, y % 64);
+  const ElementReport r = element_size_error(crop, crop);
+  EXPECT_EQ(r.error, 0.0);
+  // (The blur of the tiling differs from the crop's only within 3 px of the tile borders.)
+  EXPECT_LT(element_size_error(crop, tiled).error, 0.15);
+  EXPECT_THROW(element_size_error(tiled, crop), InvalidArgument);  // result smaller than the sample
+  // Noise instead of gravel: far smaller elements.
+  Image noise(128, 128);
+  std::mt19937 rng(3);
+  for (RGB& p : noise.pixels) {
+    const float v = static_cast<float>(rng() % 256) / 255.f;
+    p = RGB{v, v, v};
+  }
+  EXPECT_GT(element_size_error(crop, noise).error, 1.0);
 }

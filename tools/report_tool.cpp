@@ -1,6 +1,7 @@
 // Helper of scripts/report.sh (make report), not part of the library:
 //   report_tool fit IN.png OUT.png MAX    the image, reduced 2:1 (box average, library resize)
 //                                         until it is at most MAX px wide; prints its size
+//   report_tool crop IN.png OUT.png N     the centre N x N crop of the image
 //   report_tool html MANIFEST REPORT_DIR  index.html, summary.md and metrics.tsv from the
 //                                         manifest the script wrote and the eval JSON files
 //   report_tool approx LIST OUT.md HEADER the table of scripts/approx-quality.sh: LIST lines
@@ -318,10 +319,21 @@ int main(int argc, char** argv) {
       std::printf("%d %d\n", img.width, img.height);
       return 0;
     }
+    if (cmd == "crop" && argc == 5) {
+      const surftex::Image img = surftex::load_image(argv[2]);
+      const int n = std::stoi(argv[4]);
+      if (n < 1 || n > img.width || n > img.height) throw surftex::InvalidArgument("crop: N must be within the image");
+      surftex::Image out(n, n);
+      const int x0 = (img.width - n) / 2, y0 = (img.height - n) / 2;
+      for (int y = 0; y < n; ++y)
+        for (int x = 0; x < n; ++x) out.at(x, y) = img.at(x0 + x, y0 + y);
+      surftex::save_png(out, argv[3]);
+      return 0;
+    }
     if (cmd == "html" && argc == 4) return html(argv[2], argv[3]);
     if (cmd == "approx" && argc == 5) return approx_table(argv[2], argv[3], argv[4]);
     std::fprintf(stderr,
-                 "usage: report_tool fit IN.png OUT.png MAX | report_tool html MANIFEST REPORT_DIR | "
+                 "usage: report_tool fit IN.png OUT.png MAX | report_tool crop IN.png OUT.png N | report_tool html MANIFEST REPORT_DIR | "
                  "report_tool approx LIST OUT.md HEADER\n");
     return 2;
   } catch (const surftex::Error& e) {

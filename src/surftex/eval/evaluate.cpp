@@ -145,7 +145,18 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
   const std::vector<double> sw;
   rep.result_faces = static_cast<std::int64_t>(rv.size());
   rep.sample_faces = static_cast<std::int64_t>(sv.size());
-  rep.histogram_w1 = 255.0 * histogram_w1(rv, rw, sv, sw);
+  rep.histogram_w1_grid = 255.0 * histogram_w1(rv, rw, sv, sw);
+  // Against the sample's own pixels (all of one weight): an image result's pixels, a mesh's
+  // face colours by area.
+  const std::vector<RGB>& sample_px = ex.image().pixels;
+  rep.sample_grid_w1 = 255.0 * histogram_w1(sv, sw, sample_px, {});
+  if (!result.image.empty()) {
+    rep.histogram_w1 = 255.0 * histogram_w1(result.image.pixels, {}, sample_px, {});
+    rep.elements = element_size_error(ex.image(), result.image);
+    rep.element_size_error = rep.elements.error;
+  } else {
+    rep.histogram_w1 = 255.0 * histogram_w1(rv, rw, sample_px, {});
+  }
   const ColourHistogram hr = colour_histogram(rv, rw, options.emd_bins), hs = colour_histogram(sv, sw, options.emd_bins);
   rep.emd_bins = options.emd_bins;
   rep.emd_bins_result = static_cast<std::int64_t>(hr.bin.size());
@@ -233,6 +244,13 @@ std::string eval_json(const EvalReport& r) {
   j["result_faces"] = r.result_faces;
   j["sample_faces"] = r.sample_faces;
   j["histogram_w1"] = r.histogram_w1;
+  j["histogram_w1_grid"] = r.histogram_w1_grid;
+  j["sample_grid_w1"] = r.sample_grid_w1;
+  j["element_size_error"] = r.element_size_error;
+  if (!std::isnan(r.element_size_error))
+    j["element_sizes"] = {{"threshold", r.elements.threshold},
+                          {"sample", {{"bright", r.elements.sample.bright}, {"dark", r.elements.sample.dark}}},
+                          {"result", {{"bright", r.elements.result.bright}, {"dark", r.elements.result.dark}}}};
   j["histogram_emd_rgb"] = r.histogram_emd_rgb;
   j["emd_bins"] = r.emd_bins;
   j["emd_nonempty_bins"] = {{"result", r.emd_bins_result}, {"sample", r.emd_bins_sample}};
@@ -278,7 +296,12 @@ std::string eval_text(const EvalReport& r) {
     std::snprintf(buf, sizeof buf, fmt, a...);
     s += buf;
   };
-  add("histogram W1 (0-255)        %8.3f\n", r.histogram_w1);
+  add("histogram W1 (0-255)        %8.3f   (against the sample's pixels; %.3f grid to grid; the grid round trip alone %.3f)\n",
+      r.histogram_w1, r.histogram_w1_grid, r.sample_grid_w1);
+  if (!std::isnan(r.element_size_error))
+    add("element-size error          %8.3f   (log2 sizes, bright %.2f / %.2f, dark %.2f / %.2f result / sample)\n",
+        r.element_size_error, r.elements.result.bright, r.elements.sample.bright, r.elements.result.dark,
+        r.elements.sample.dark);
   add("histogram EMD RGB (0-255)   %8.3f   (%d^3 bins; %lld result, %lld sample non-empty)\n", r.histogram_emd_rgb,
       r.emd_bins, static_cast<long long>(r.emd_bins_result), static_cast<long long>(r.emd_bins_sample));
   if (!r.note.empty()) add("%s\n", r.note.c_str());

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/eval/elements.h"
 #include "surftex/eval/result.h"
 #include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
@@ -44,7 +45,18 @@ struct EvalReport {
   std::string note;  ///< why only the finest level was measured
   std::string result_source;
   std::int64_t result_faces = 0, sample_faces = 0;  ///< finest faces, all signals / both grids
-  double histogram_w1 = kNaN;       ///< 0-255 units
+  /// 0-255 units, against the sample's own pixels: the result image's pixels, or a mesh's
+  /// face colours weighted by area. What a user sees.
+  double histogram_w1 = kNaN;
+  /// 0-255 units, the result's finest faces against the sample's finest grid faces (synth's
+  /// stats figure): both sides resampled onto triangular grids, which smooths them.
+  double histogram_w1_grid = kNaN;
+  /// 0-255 units: the sample's pixels against its own finest grid faces, what the grid round
+  /// trip itself costs (the floor of histogram_w1 for a result that copies the grid exactly).
+  double sample_grid_w1 = kNaN;
+  /// Image results only (NaN for meshes): the element-size error (eval/elements.h).
+  double element_size_error = kNaN;
+  ElementReport elements;
   double histogram_emd_rgb = kNaN;  ///< 0-255 units
   int emd_bins = 0;
   std::int64_t emd_bins_result = 0, emd_bins_sample = 0;  ///< non-empty bins

@@ -133,6 +133,7 @@ ResultTexture result_from_image(const Image& img, int levels) {
   r.signals.push_back(sample_image_onto_level(rotate90(sq), r.hierarchy.finest()));
   for (int k = 0; k < levels; ++k) r.on_image.push_back(faces_on_square(r.hierarchy.level(k), side));
   r.multilevel = true;
+  r.image = std::move(sq);
   return r;
 }
 

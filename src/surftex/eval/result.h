@@ -27,6 +27,8 @@ struct ResultTexture {
   /// is wider than the image, like the sample's, and the faces beyond it hold clamp-to-edge
   /// values, not the result). Empty: every face counts.
   std::vector<std::vector<std::uint8_t>> on_image;
+  /// Image results only: the (centre-cropped, square) image itself, for the pixel metrics.
+  Image image;
 };
 
 /// 1 for each face of `level` whose centroid lies in [0, m] x [0, m] (the rule by which the
