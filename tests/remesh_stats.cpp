@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "surftex/core/error.h"
+#include "surftex/hierarchy/base_stats.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
@@ -43,7 +44,7 @@ int main(int argc, char** argv) {
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& name : meshes) {
     const TriMesh input = load_mesh(std::string(SURFTEX_REPO_DATA) + "/meshes/" + name + ".obj");
-    print_row(name.c_str(), 0, "input", compute_mesh_stats(input));
+    print_row(name.c_str(), 0, "input", compute_base_stats(input));
     for (long target : targets) {
       RemeshOptions opts;
       opts.target_faces = target;
@@ -66,7 +67,11 @@ int main(int argc, char** argv) {
         std::printf("| %s | %ld | error: %s |\n", name.c_str(), target, e.what());
         continue;
       }
-      for (const RemeshStage& st : rep.stages) print_row(name.c_str(), target, st.name.c_str(), st.stats);
+      for (const RemeshStage& st : rep.stages) {
+        MeshStats stats = compute_base_stats(st.mesh);  // with the two-colouring conflicts
+        stats.seconds = st.stats.seconds;
+        print_row(name.c_str(), target, st.name.c_str(), stats);
+      }
       std::fprintf(stderr, "%s %ld: L %.4g, %d CGAL runs, %d creases, %d flips, %d splits, %d collapses, %.2f s total\n",
                    name.c_str(), target, rep.target_edge_length, rep.remesh_runs, rep.crease_edges, rep.flips,
                    rep.splits, rep.collapses, rep.seconds);

@@ -19,6 +19,7 @@
 #include "surftex/core/error.h"
 #include "surftex/hierarchy/face_hierarchy.h"
 #include "surftex/mesh/io.h"
+#include "surftex/hierarchy/base_stats.h"
 #include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
 #include "test_util.h"
@@ -91,14 +92,14 @@ class RemeshMeshes : public ::testing::TestWithParam<Case> {};
 TEST_P(RemeshMeshes, BaseKeepsTopologyAndIsRegular) {
   const Case c = GetParam();
   const TriMesh input = load(c.mesh);
-  const MeshStats in = compute_mesh_stats(input);
+  const MeshStats in = compute_base_stats(input);
   ASSERT_TRUE(in.manifold);
 
   RemeshOptions opts;
   opts.target_faces = c.target;
   RemeshReport report;
   const TriMesh base = remesh_to_base(input, opts, &report);
-  const MeshStats s = compute_mesh_stats(base);
+  const MeshStats s = compute_base_stats(base);
   SCOPED_TRACE(std::string(c.mesh) + " -> " + std::to_string(c.target) + ": " + mesh_stats_text(s, "base"));
 
   // Topology kept.
@@ -191,7 +192,7 @@ TEST(Remesh, StepsImproveOnCgal) {
   // valence_improvement = false gives CGAL's result alone.
   opts.valence_improvement = false;
   opts.record_stages = false;
-  const MeshStats only_cgal = compute_mesh_stats(remesh_to_base(input, opts));
+  const MeshStats only_cgal = compute_base_stats(remesh_to_base(input, opts));
   EXPECT_NEAR(only_cgal.valence6_fraction, cgal.valence6_fraction, 1e-12);
 }
 
@@ -203,7 +204,7 @@ TEST(Remesh, CubeKeepsCreasesAndCorners) {
   RemeshReport report;
   const TriMesh base = remesh_to_base(cube, opts, &report);
   EXPECT_GT(report.crease_edges, 0);
-  const MeshStats s = compute_mesh_stats(base);
+  const MeshStats s = compute_base_stats(base);
   EXPECT_EQ(s.genus, 0);
   EXPECT_NEAR(static_cast<double>(s.faces), 1200.0, 120.0);
   // The twelve edges of the cube are still there, as chains of base edges.
@@ -240,7 +241,7 @@ TEST(Remesh, KeepBoundaryVerticesKeepsEveryInputBoundaryVertex) {
   for (Index v = 0; v < base.num_vertices(); ++v)
     if (bc.is_boundary_vertex(v)) kept.insert({base.positions[v].x, base.positions[v].y, base.positions[v].z});
   for (const auto& p : boundary) EXPECT_TRUE(kept.count(p)) << "input boundary vertex lost";
-  const MeshStats s = compute_mesh_stats(base);
+  const MeshStats s = compute_base_stats(base);
   EXPECT_EQ(s.boundary_loops, 4);
   EXPECT_EQ(s.genus, 0);
 }
@@ -283,12 +284,12 @@ TEST(Remesh, FacesForScale) {
   EXPECT_THROW(faces_for_scale(square, 1.0, 0), InvalidArgument);
   // The sphere (radius about 1): area about 4 pi.
   const TriMesh sphere = load("sphere");
-  const double expected = compute_mesh_stats(sphere).total_area / (0.01 * 0.01 * std::sqrt(3.0) / 3.0);
+  const double expected = compute_base_stats(sphere).total_area / (0.01 * 0.01 * std::sqrt(3.0) / 3.0);
   EXPECT_NEAR(static_cast<double>(faces_for_scale(sphere, 1.28, 128)), expected, 1.0);
 }
 
 TEST(MeshStats, SphereAndMechHoles) {
-  const MeshStats s = compute_mesh_stats(load("sphere"));
+  const MeshStats s = compute_base_stats(load("sphere"));
   EXPECT_TRUE(s.manifold);
   EXPECT_EQ(s.vertices, 812);
   EXPECT_EQ(s.faces, 1620);
@@ -303,16 +304,16 @@ TEST(MeshStats, SphereAndMechHoles) {
   EXPECT_GE(s.coloring_conflicts, 6);
   EXPECT_NEAR(s.min_angle_deg, 54.1, 0.1);  // data/SOURCES.md
 
-  const MeshStats h = compute_mesh_stats(load("mech_holes"));
+  const MeshStats h = compute_base_stats(load("mech_holes"));
   EXPECT_EQ(h.boundary_loops, 4);
   EXPECT_EQ(h.genus, 0);
   EXPECT_EQ(h.vertices, 5246);
   EXPECT_EQ(h.interior_vertices, 5246 - 304);
   EXPECT_NEAR(h.min_angle_deg, 2.1, 0.1);  // data/SOURCES.md
 
-  const MeshStats t = compute_mesh_stats(load("torus_knot"));
+  const MeshStats t = compute_base_stats(load("torus_knot"));
   EXPECT_EQ(t.genus, 1);
-  const MeshStats e = compute_mesh_stats(load("elephant"));
+  const MeshStats e = compute_base_stats(load("elephant"));
   EXPECT_EQ(e.genus, 3);
 }
 
@@ -321,7 +322,7 @@ TEST(MeshStats, NonManifoldStillGetsGeometry) {
   TriMesh m;
   m.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
   m.faces = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
-  const MeshStats s = compute_mesh_stats(m);
+  const MeshStats s = compute_base_stats(m);
   EXPECT_FALSE(s.manifold);
   EXPECT_EQ(s.faces, 3);
   EXPECT_EQ(s.vertices, 5);
@@ -335,9 +336,9 @@ TEST(MeshStats, NonManifoldStillGetsGeometry) {
 }
 
 TEST(MeshStats, InfoJsonHasTheKeysTheCliPrints) {
-  MeshStats in = compute_mesh_stats(load("torus_knot"));
+  MeshStats in = compute_base_stats(load("torus_knot"));
   in.seconds = 0.25;
-  MeshStats out = compute_mesh_stats(test::icosahedron());
+  MeshStats out = compute_base_stats(test::icosahedron());
   const nlohmann::json only = nlohmann::json::parse(info_json(in, nullptr));
   EXPECT_TRUE(only.contains("input"));
   EXPECT_FALSE(only.contains("remeshed"));

@@ -10,6 +10,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/eval/evaluate.h"
+#include "surftex/hierarchy/base_stats.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
@@ -82,7 +83,7 @@ int run_info(const std::string& path, std::int64_t faces, int levels, bool json)
   using namespace surftex;
   auto t0 = Clock::now();
   const TriMesh mesh = load_mesh(path);
-  MeshStats in = compute_mesh_stats(mesh);
+  MeshStats in = compute_base_stats(mesh);
   in.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   MeshStats out;
   const bool remeshed = faces > 0;
@@ -92,7 +93,7 @@ int run_info(const std::string& path, std::int64_t faces, int levels, bool json)
     RemeshOptions ro;
     ro.target_faces = base_target_faces(faces, levels);
     const TriMesh base = remesh_to_base(mesh, ro);
-    out = compute_mesh_stats(base);
+    out = compute_base_stats(base);
     out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   }
   const std::string s = json ? info_json(in, remeshed ? &out : nullptr) : info_text(in, remeshed ? &out : nullptr);

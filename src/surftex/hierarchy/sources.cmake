@@ -1,4 +1,5 @@
 list(APPEND SURFTEX_SOURCES
   src/surftex/hierarchy/face_hierarchy.cpp
   src/surftex/hierarchy/neighbourhood.cpp
+  src/surftex/hierarchy/base_stats.cpp
 )

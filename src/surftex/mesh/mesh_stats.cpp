@@ -8,7 +8,6 @@
 #include <nlohmann/json.hpp>
 
 #include "surftex/core/error.h"
-#include "surftex/hierarchy/face_hierarchy.h"
 
 namespace surftex {
 
@@ -128,9 +127,6 @@ MeshStats compute_mesh_stats(const TriMesh& mesh) {
       const Index six = it == s.valence_histogram.end() ? 0 : it->second;
       s.valence6_fraction = static_cast<double>(six) / static_cast<double>(s.interior_vertices);
     }
-    Index conflicts = 0;
-    two_colour(conn, mesh.num_faces(), &conflicts);
-    s.coloring_conflicts = conflicts;
   } else {
     // Undirected edges counted once each, whatever their number of faces.
     std::unordered_set<std::uint64_t> seen;

@@ -28,7 +28,9 @@ struct MeshStats {
   double valence6_fraction = 0;
   /// Interior vertices of odd valence: each one forces a two-colouring conflict nearby.
   Index odd_valence = 0;
-  /// Edges whose two faces get the same colour under surftex::two_colour (-1: non-manifold).
+  /// Edges whose two faces get the same colour under surftex::two_colour. -1 (not computed)
+  /// from compute_mesh_stats, which is below the hierarchy; compute_base_stats
+  /// (hierarchy/base_stats.h) fills it in for a manifold mesh.
   Index coloring_conflicts = -1;
   /// Smallest and largest interior angle over all faces, degrees.
   double min_angle_deg = 0;
@@ -43,8 +45,9 @@ struct MeshStats {
   double seconds = 0;
 };
 
-/// Computes every field but `seconds`. Never throws on a non-manifold mesh: the topological
-/// fields are then -1 and `manifold` is false; the geometric ones are still filled.
+/// Computes every field but `seconds` and `coloring_conflicts` (see compute_base_stats). Never
+/// throws on a non-manifold mesh: the topological fields are then -1 and `manifold` is false;
+/// the geometric ones are still filled.
 MeshStats compute_mesh_stats(const TriMesh& mesh);
 
 /// One JSON object with the keys vertices, faces, components, boundary_loops, genus,

@@ -998,7 +998,8 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   rep.target_faces = opts.target_faces;
   auto record = [&](const char* name, const SM& sm, double secs) {
     if (!opts.record_stages) return;
-    RemeshStage st{name, compute_mesh_stats(to_trimesh(sm))};
+    RemeshStage st{name, {}, to_trimesh(sm)};
+    st.stats = compute_mesh_stats(st.mesh);
     st.stats.seconds = secs;
     rep.stages.push_back(std::move(st));
   };

@@ -80,7 +80,8 @@ struct RemeshOptions {
 
 struct RemeshStage {
   std::string name;  ///< "cgal", "regularize", "parity"
-  MeshStats stats;   ///< stats.seconds = time of this step alone
+  MeshStats stats;   ///< compute_mesh_stats of `mesh`; stats.seconds = time of this step alone
+  TriMesh mesh;      ///< the mesh after this step (for statistics computed elsewhere)
 };
 
 struct RemeshReport {
