@@ -1,6 +1,7 @@
 list(APPEND SURFTEX_SOURCES
   src/surftex/mesh/trimesh.cpp
   src/surftex/mesh/subdivide.cpp
+  src/surftex/mesh/sizing.cpp
 )
 list(APPEND SURFTEX_SOURCES src/surftex/mesh/export.cpp)
 # export.cpp (GLB writer) uses Debian's compiled libtinygltf.so (no TINYGLTF_IMPLEMENTATION
