@@ -3,9 +3,10 @@
 #include <chrono>
 
 #include "surftex/core/error.h"
+#include "surftex/core/limits.h"
+#include "surftex/hierarchy/base_stats.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
-#include "surftex/core/limits.h"
 
 namespace surftex {
 
@@ -26,13 +27,13 @@ InfoReport run_info_job(const InfoJob& job) {
   InfoReport rep;
   auto t0 = std::chrono::steady_clock::now();
   const TriMesh mesh = load_mesh(job.mesh);
-  rep.input = compute_mesh_stats(mesh);
+  rep.input = compute_base_stats(mesh);
   rep.input.seconds = seconds_since(t0);
   if (job.faces) {
     t0 = std::chrono::steady_clock::now();
     RemeshOptions ro;
     ro.target_faces = base_target_faces(*job.faces, job.levels);
-    rep.remeshed = compute_mesh_stats(remesh_to_base(mesh, ro));
+    rep.remeshed = compute_base_stats(remesh_to_base(mesh, ro));
     rep.remeshed->seconds = seconds_since(t0);
   }
   return rep;
