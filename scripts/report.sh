@@ -63,6 +63,9 @@ run_case() {
   "$CLI" eval --sample "$sample" --result "$base.ply" --stats "$base.stats.json" --queries "$QUERIES" --json \
     > "$base.eval.json"
   rm -f "$base.ply"
+  if [[ $group == plane/* ]]; then  # the PNG itself: element sizes and W1 against the pixels
+    "$CLI" eval --sample "$sample" --result "$R/$img" --queries 1 --json > "$base.pix.eval.json"
+  fi
   printf 'case\t%s\t%s\t%s\t%s\t%s\n' "$group" "$method" "$img" "data/$(basename "$base").eval.json" "$cmd" >> "$M"
   runs=$((runs + 1))
   echo "report: $group $method ($(( $(date +%s) - t0 )) s, $(( $(date +%s) - t_start )) s total)"

@@ -152,8 +152,13 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
   rep.sample_grid_w1 = 255.0 * histogram_w1(sv, sw, sample_px, {});
   if (!result.image.empty()) {
     rep.histogram_w1 = 255.0 * histogram_w1(result.image.pixels, {}, sample_px, {});
-    rep.elements = element_size_error(ex.image(), result.image);
-    rep.element_size_error = rep.elements.error;
+    if (result.image.width >= ex.image().width && result.image.height >= ex.image().height) {
+      rep.elements = element_size_error(ex.image(), result.image);
+      rep.element_size_error = rep.elements.error;
+    } else {
+      rep.warnings.push_back("element-size error not measured: the result (" + std::to_string(result.image.width) +
+                             " px) is smaller than the sample (" + std::to_string(ex.image().width) + " px)");
+    }
   } else {
     rep.histogram_w1 = 255.0 * histogram_w1(rv, rw, sample_px, {});
   }
@@ -230,7 +235,7 @@ EvalReport run_eval_job(const EvalJob& job) {
   const Exemplar ex(sample, eo);
   const ResultTexture r = load_result(job.result, K);
   EvalReport rep = evaluate(ex, r, job.options);
-  rep.warnings = warnings;
+  rep.warnings.insert(rep.warnings.begin(), warnings.begin(), warnings.end());
   rep.synth = std::move(stats);
   return rep;
 }
