@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 
-.PHONY: deps configure build demo test bench report approx-quality fuzz clean
+.PHONY: deps configure build demo test bench report approx-quality structure-quality fuzz clean
 
 deps:
 	@bash scripts/install-deps.sh
@@ -28,6 +28,9 @@ report: build
 
 approx-quality: build
 	@bash scripts/approx-quality.sh $(BUILD)
+
+structure-quality: build
+	@bash scripts/structure-quality.sh $(BUILD)
 
 fuzz: deps
 	@bash scripts/fuzz.sh

@@ -2,6 +2,7 @@
 //   report_tool fit IN.png OUT.png MAX    the image, reduced 2:1 (box average, library resize)
 //                                         until it is at most MAX px wide; prints its size
 //   report_tool crop IN.png OUT.png N     the centre N x N crop of the image
+//   report_tool get FILE.json KEY...      the numbers at KEY (a.b for nested keys), tab-separated
 //   report_tool html MANIFEST REPORT_DIR  index.html, summary.md and metrics.tsv from the
 //                                         manifest the script wrote and the eval JSON files
 //   report_tool approx LIST OUT.md HEADER the table of scripts/approx-quality.sh: LIST lines
@@ -350,10 +351,34 @@ int main(int argc, char** argv) {
       surftex::save_png(out, argv[3]);
       return 0;
     }
+    if (cmd == "get" && argc >= 4) {
+      std::ifstream in(argv[2]);
+      if (!in) throw surftex::IoError(std::string("cannot read '") + argv[2] + "'");
+      json j;
+      try {
+        in >> j;
+      } catch (const json::exception& e) {
+        throw surftex::FormatError(std::string("'") + argv[2] + "': not JSON");
+      }
+      for (int i = 3; i < argc; ++i) {
+        const json* v = &j;
+        std::string key = argv[i];
+        for (std::size_t a = 0, b; a <= key.size(); a = b + 1) {
+          b = key.find('.', a);
+          if (b == std::string::npos) b = key.size();
+          const std::string part = key.substr(a, b - a);
+          v = v->is_object() && v->contains(part) ? &(*v)[part] : nullptr;
+          if (!v) break;
+        }
+        std::printf("%s%s", i > 3 ? "\t" : "", v && v->is_number() ? fmt(v->get<double>(), 4).c_str() : "-");
+      }
+      std::printf("\n");
+      return 0;
+    }
     if (cmd == "html" && argc == 4) return html(argv[2], argv[3]);
     if (cmd == "approx" && argc == 5) return approx_table(argv[2], argv[3], argv[4]);
     std::fprintf(stderr,
-                 "usage: report_tool fit IN.png OUT.png MAX | report_tool crop IN.png OUT.png N | report_tool html MANIFEST REPORT_DIR | "
+                 "usage: report_tool fit IN.png OUT.png MAX | report_tool crop IN.png OUT.png N | report_tool get FILE.json KEY... | report_tool html MANIFEST REPORT_DIR | "
                  "report_tool approx LIST OUT.md HEADER\n");
     return 2;
   } catch (const surftex::Error& e) {

@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# make structure-quality: do the elements survive? Every texture of data/ (samples larger
+# than SAMPLE px centre-cropped to SAMPLE x SAMPLE, smaller ones whole) on a PLANE x PLANE
+# plane, K = LEVELS, seed SEED, once per configuration of CONFIGS (";"-separated lists of synth
+# flags, each named by its first word after "name="), measured with `surftex eval` on the PNG:
+# the element-size error and W1 against the sample's pixels (docs/metrics.md), and synthesis
+# seconds. Writes $OUT (default BUILD/structure_quality.md).
+set -euo pipefail
+BUILD=${1:-build}
+cd "$(dirname "$0")/.."
+CLI="$BUILD/surftex"
+TOOL="$BUILD/tests/report_tool"
+DATA=${SURFTEX_DATA:-data}
+SEED=${SEED:-3}
+LEVELS=${LEVELS:-4}
+PLANE=${PLANE:-160}
+SAMPLE=${SAMPLE:-128}
+TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
+CONFIGS=${CONFIGS:-"paper=--method paper;structure=--method structure"}
+OUT=${OUT:-$BUILD/structure_quality.md}
+for f in "$CLI" "$TOOL"; do
+  [ -x "$f" ] || { echo "structure-quality: $f is missing; run 'make build' first" >&2; exit 1; }
+done
+W=$(mktemp -d)
+trap 'rm -rf "$W"' EXIT
+IFS=';' read -r -a configs <<< "$CONFIGS"
+{
+  echo "Planes $PLANE x $PLANE, K = $LEVELS, seed $SEED, samples centre-cropped to at most $SAMPLE px,"
+  echo "commit $(git rev-parse --short HEAD 2>/dev/null || echo unknown). Per configuration: element-size error"
+  echo "(log2 units), histogram W1 against the sample's pixels (0-255), synthesis seconds."
+  echo
+  printf '| texture |'
+  for c in "${configs[@]}"; do printf ' %s elem | %s W1 | %s s |' "${c%%=*}" "${c%%=*}" "${c%%=*}"; done
+  printf '\n|---|'
+  for c in "${configs[@]}"; do printf -- '--:|--:|--:|'; done
+  printf '\n'
+} > "$OUT"
+for t in $TEXTURES; do
+  size=$("$TOOL" fit "$DATA/textures/$t.png" "$W/probe.png" 100000 | cut -d' ' -f1)
+  if [ "$size" -gt "$SAMPLE" ]; then "$TOOL" crop "$DATA/textures/$t.png" "$W/$t.png" "$SAMPLE"; else cp "$DATA/textures/$t.png" "$W/$t.png"; fi
+  row="| $t |"
+  for c in "${configs[@]}"; do
+    name=${c%%=*}
+    read -r -a flags <<< "${c#*=}"
+    "$CLI" synth --sample "$W/$t.png" --plane "$PLANE" --levels "$LEVELS" --seed "$SEED" "${flags[@]}" \
+      --out "$W/$t.$name.png" --stats "$W/$t.$name.stats.json" --quiet
+    "$CLI" eval --sample "$W/$t.png" --result "$W/$t.$name.png" --queries 1 --json > "$W/$t.$name.eval.json"
+    read -r elem w1 <<< "$("$TOOL" get "$W/$t.$name.eval.json" element_size_error histogram_w1)"
+    secs=$("$TOOL" get "$W/$t.$name.stats.json" seconds.synthesis)
+    row="$row $elem | $w1 | $secs |"
+    echo "structure-quality: $t $name: element error $elem, W1 $w1, $secs s" >&2
+    [ -n "${KEEP:-}" ] && mkdir -p "$KEEP" && cp "$W/$t.$name.png" "$KEEP/"
+  done
+  echo "$row" >> "$OUT"
+done
+echo "structure-quality: results in $OUT" >&2
