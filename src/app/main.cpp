@@ -78,10 +78,12 @@ int run_synth(const surftex::SynthJob& job_in, bool quiet) {
   return 0;
 }
 
-int run_info(const std::string& path, std::int64_t faces, int levels, bool json) {
+int run_info(const std::string& path, std::int64_t faces, int levels, bool json, const surftex::InputLimits& limits) {
   using namespace surftex;
   auto t0 = Clock::now();
-  const TriMesh mesh = load_mesh(path);
+  MeshReadOptions mo;
+  mo.limits = limits;
+  const TriMesh mesh = load_mesh(path, mo);
   MeshStats in = compute_mesh_stats(mesh);
   in.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   MeshStats out;
@@ -143,6 +145,12 @@ int main(int argc, char** argv) {
   std::string stats;
   synth->add_option("--stats", stats, "write run statistics as JSON");
   synth->add_flag("--quiet,-q", quiet, "no progress or messages");
+  // Input limits (core/limits.h), checked before anything is allocated.
+  auto add_limits = [](CLI::App* sub, surftex::InputLimits& l) {
+    sub->add_option("--max-pixels", l.max_pixels, "refuse images with more pixels")->check(CLI::PositiveNumber)->capture_default_str();
+    sub->add_option("--max-faces-in", l.max_faces, "refuse mesh files with more faces")->check(CLI::PositiveNumber)->capture_default_str();
+  };
+  add_limits(synth, job.limits);
 
   // surftex info
   std::string info_path;
@@ -154,6 +162,8 @@ int main(int argc, char** argv) {
   info->add_option("--faces", info_faces, "finest face count to remesh for")->check(CLI::PositiveNumber);
   info->add_option("--levels", info_levels, "levels K (base target = faces / 4^(K-1))")->check(CLI::Range(1, 8))->capture_default_str();
   info->add_flag("--json", info_json, "print JSON");
+  surftex::InputLimits info_limits;
+  add_limits(info, info_limits);
 
   // surftex eval
   surftex::EvalJob ejob;
@@ -170,6 +180,7 @@ int main(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber)->capture_default_str();
   eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->check(CLI::Range(1, 64))->capture_default_str();
   eval->add_flag("--json", eval_json, "print JSON");
+  add_limits(eval, ejob.limits);
 
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;
@@ -197,7 +208,7 @@ int main(int argc, char** argv) {
       job.synthesis.search = surftex::parse_search_kind(search);
       return run_synth(job, quiet);
     }
-    if (info->parsed()) return run_info(info_path, info_faces, info_levels, info_json);
+    if (info->parsed()) return run_info(info_path, info_faces, info_levels, info_json, info_limits);
     if (eval->parsed()) {
       if (!eval_stats.empty()) ejob.stats = eval_stats;
       ejob.neighbourhood_sizes = eval_nsizes;

@@ -236,12 +236,12 @@ EvalReport run_eval_job(const EvalJob& job) {
   if (K == 0) K = 4;
   if (K < 1 || K > 8) throw InvalidArgument("--levels must be between 1 and 8 (got " + std::to_string(K) + ")");
   std::vector<std::string> warnings;
-  const Image sample = prepare_sample(load_image(job.sample), K, warnings);
+  const Image sample = prepare_sample(load_image(job.sample, job.limits), K, warnings);
   ExemplarOptions eo;
   eo.levels = K;
   eo.neighbourhood_sizes = job.neighbourhood_sizes;
   const Exemplar ex(sample, eo);
-  const ResultTexture r = load_result(job.result, K);
+  const ResultTexture r = load_result(job.result, K, job.limits);
   EvalReport rep = evaluate(ex, r, job.options);
   rep.warnings = warnings;
   if (job.stats) {

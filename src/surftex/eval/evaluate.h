@@ -80,6 +80,7 @@ struct EvalJob {
   int levels = 0;  ///< K; 0: the stats file's, else 4
   std::vector<int> neighbourhood_sizes;  ///< as synth's --neighbourhood (empty: 12, 36, ...)
   EvalOptions options;
+  InputLimits limits;  ///< for the sample and the result files (core/limits.h)
 };
 
 /// Loads the sample exactly as synth does (prepare_sample, Exemplar), the result and the

@@ -136,13 +136,13 @@ ResultTexture result_from_image(const Image& img, int levels) {
   return r;
 }
 
-ResultTexture load_result(const std::string& path, int levels) {
+ResultTexture load_result(const std::string& path, int levels, const InputLimits& limits) {
   std::string e = std::filesystem::path(path).extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (e == ".png" || e == ".jpg" || e == ".jpeg") return result_from_image(load_image(path), levels);
+  if (e == ".png" || e == ".jpg" || e == ".jpeg") return result_from_image(load_image(path, limits), levels);
   if (e != ".ply")
     throw FormatError("result '" + path + "': unknown type; give a PLY with face colours or a planar PNG");
-  MeshData d = read_mesh_file(path);
+  MeshData d = read_mesh_file(path, limits);
   if (d.face_colours.size() != static_cast<std::size_t>(d.mesh.num_faces()))
     throw FormatError("result '" + path + "' has no face colours; give a PLY written by surftex synth");
   FaceSignal colours(d.face_colours.size());

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/core/limits.h"
 #include "surftex/hierarchy/face_hierarchy.h"
 #include "surftex/image/image.h"
 
@@ -66,6 +67,7 @@ ResultTexture result_from_image(const Image& img, int levels);
 
 /// result_from_mesh of a PLY (face colours required) or result_from_image of a PNG/JPEG, by
 /// extension. \throw IoError, FormatError (a PLY without face colours, an unknown type).
-ResultTexture load_result(const std::string& path, int levels);
+/// The files are read within `limits` (core/limits.h).
+ResultTexture load_result(const std::string& path, int levels, const InputLimits& limits = {});
 
 }  // namespace surftex

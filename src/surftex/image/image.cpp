@@ -110,6 +110,42 @@ bool jpeg_complete(const Bytes& b) {
   return false;
 }
 
+// The size a PNG's IHDR (the first chunk, by the standard) or a JPEG's first SOF segment claims,
+// read here rather than by stb, which refuses sizes over 2^31 bytes with only "unknown image
+// type": the limit check then names the real problem. False when no header is found.
+bool claimed_size(const Bytes& b, bool png, std::uint32_t* w, std::uint32_t* h) {
+  if (png) {
+    if (b.size() < 24 || std::memcmp(&b[12], "IHDR", 4) != 0) return false;
+    *w = be32(&b[16]);
+    *h = be32(&b[20]);
+    return true;
+  }
+  std::size_t p = 2;
+  while (p + 4 <= b.size()) {
+    if (b[p] != 0xFF) return false;
+    const unsigned char m = b[p + 1];
+    if (m == 0xFF) {  // fill byte
+      ++p;
+      continue;
+    }
+    if (m == 0xD8 || m == 0x01 || (m >= 0xD0 && m <= 0xD7)) {
+      p += 2;
+      continue;
+    }
+    const std::size_t len = (std::size_t(b[p + 2]) << 8) | b[p + 3];
+    const bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+    if (sof) {
+      if (len < 7 || p + 9 > b.size()) return false;
+      *h = (std::uint32_t(b[p + 5]) << 8) | b[p + 6];
+      *w = (std::uint32_t(b[p + 7]) << 8) | b[p + 8];
+      return true;
+    }
+    if (m == 0xDA || m == 0xD9 || len < 2) return false;  // scan data before any SOF
+    p += 2 + len;
+  }
+  return false;
+}
+
 Bytes read_file(const std::string& path) {
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
@@ -139,7 +175,7 @@ struct StbFree {
 
 }  // namespace
 
-Image load_image(const std::string& path) {
+Image load_image(const std::string& path, const InputLimits& limits) {
   const Bytes data = read_file(path);
   if (data.empty()) format_error(path, "the file is empty; give a PNG or JPEG image");
   const bool png = is_png(data);
@@ -152,6 +188,12 @@ Image load_image(const std::string& path) {
   if (jpeg && !jpeg_complete(data))
     format_error(path, "the JPEG is truncated or corrupt (no EOI marker); re-export the image");
 
+  std::uint32_t cw = 0, ch = 0;
+  if (claimed_size(data, png, &cw, &ch) && static_cast<std::int64_t>(cw) * ch > limits.max_pixels)
+    format_error(path, "its header claims " + std::to_string(cw) + " x " + std::to_string(ch) +
+                           " pixels, over the limit of " + std::to_string(limits.max_pixels) +
+                           " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
+
   const auto* buf = data.data();
   const int len = static_cast<int>(data.size());
   int w = 0, h = 0, n = 0;
@@ -159,6 +201,10 @@ Image load_image(const std::string& path) {
     format_error(path, "cannot decode the header (" + stb_reason() +
                            "); re-export the image as an 8- or 16-bit PNG");
   if (w <= 0 || h <= 0) format_error(path, "the image has zero size; give a non-empty image");
+  if (static_cast<std::int64_t>(w) * h > limits.max_pixels)
+    format_error(path, "its header claims " + std::to_string(w) + " x " + std::to_string(h) + " pixels, over the limit of " +
+                           std::to_string(limits.max_pixels) +
+                           " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
 
   // Another part of a program may have asked stb to flip images; this thread never does.
   stbi_set_flip_vertically_on_load_thread(0);

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/core/limits.h"
 #include "surftex/core/types.h"
 
 namespace surftex {
@@ -39,8 +40,10 @@ struct Image {
 /// is what is synthesised, and compositing over an arbitrary background would invent colour.
 /// \throw IoError     the file is missing, a directory, or cannot be read.
 /// \throw FormatError the file is empty, not a PNG or JPEG, truncated (PNG without its IEND
-///                    chunk, JPEG without its EOI marker), undecodable, or of zero size.
-Image load_image(const std::string& path);
+///                    chunk, JPEG without its EOI marker), undecodable, or of zero size, or
+///                    its header claims more than limits.max_pixels pixels (checked before
+///                    any pixel is allocated).
+Image load_image(const std::string& path, const InputLimits& limits = {});
 
 /// Writes `img` as an 8-bit RGB PNG (channels clamped to [0, 1], then rounded to 0..255).
 /// Atomic (core/atomic_file.h): the bytes go to a temporary file in the same directory, which is

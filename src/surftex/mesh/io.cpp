@@ -4,6 +4,7 @@
 #include "surftex/mesh/io.h"
 
 #include <assimp/BaseImporter.h>
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -19,6 +20,7 @@
 #include <fstream>
 #include <limits>
 #include <new>
+#include <optional>
 #include <sstream>
 #include <utility>
 
@@ -79,7 +81,7 @@ void check_obj_tail(const std::string& path, std::uintmax_t size) {
          "re-export or re-download the file");
 }
 
-void check_stl(const std::string& path, std::uintmax_t size) {
+void check_stl(const std::string& path, std::uintmax_t size, const InputLimits& limits) {
   const std::string head = read_bytes(path, 0, 84);
   std::size_t p = 0;
   while (p < head.size() && std::isspace(static_cast<unsigned char>(head[p]))) ++p;
@@ -88,6 +90,7 @@ void check_stl(const std::string& path, std::uintmax_t size) {
     std::uint32_t count = 0;
     std::memcpy(&count, head.data() + 80, 4);  // little-endian on every platform we build for
     const std::uintmax_t need = 84 + 50 * static_cast<std::uintmax_t>(count);
+    if (need <= size && (need == size || !says_solid)) check_counts(path, 3 * std::uintmax_t(count), count, limits, "the binary STL header");
     if (need == size) return;  // binary (even when its header starts with "solid")
     if (!says_solid) {
       if (need < size) return;  // binary with trailing bytes: assimp reads the counted triangles
@@ -105,31 +108,285 @@ void check_stl(const std::string& path, std::uintmax_t size) {
     fail(path, "ascii STL without a final 'endsolid' (the file was cut off)", "re-export the file");
 }
 
-/// Parses the glTF JSON before assimp: a cut or garbled JSON is refused with a clear message, and
-/// line-loop primitives are refused: assimp 5.2.5 dereferences null in its LINE_LOOP code when
-/// the indices are out of range (SIGSEGV, found by fuzzing), and lines are no surface anyway.
-void check_gltf_json(const std::string& path, const std::string& text) {
+// ---- containment: what assimp may open ----------------------------------------------------
+
+/// True when `p` (absolute, normalised) lies strictly inside the folder `dir`.
+bool strictly_inside(const fs::path& dir, const fs::path& p) {
+  auto [d, q] = std::mismatch(dir.begin(), dir.end(), p.begin(), p.end());
+  if (d != dir.end()) return d == --dir.end() && d->empty() && q != p.end();  // dir ends in '/'
+  return q != p.end();
+}
+
+/// Where a path really leads (symbolic links and `..` resolved); empty when it cannot be told.
+fs::path resolved(const fs::path& p) {
+  std::error_code ec;
+  fs::path a = fs::absolute(p, ec);
+  if (ec) return {};
+  a = fs::weakly_canonical(a, ec);
+  return ec ? fs::path{} : a;
+}
+
+/// The IOSystem assimp reads through: it opens the input file and, for read only, files that
+/// really lie inside the input's folder; anything else (an OBJ's `mtllib ../../x`, a glTF buffer
+/// `/etc/passwd`, a symbolic link out of the folder) is answered as missing. The glTF JSON checks
+/// below refuse such references with a clear message first; this is the backstop for every
+/// format and for what those checks do not parse.
+class ConfinedIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit ConfinedIOSystem(const std::string& input)
+      : input_(resolved(input)), folder_(resolved(fs::absolute(fs::path(input)).parent_path())) {}
+  bool Exists(const char* file) const override { return allowed(file) && DefaultIOSystem::Exists(file); }
+  Assimp::IOStream* Open(const char* file, const char* mode = "rb") override {
+    const std::string m = mode ? mode : "rb";
+    if (!allowed(file) || m.find_first_of("wa+") != std::string::npos) return nullptr;
+    return DefaultIOSystem::Open(file, mode);
+  }
+
+ private:
+  bool allowed(const char* file) const {
+    if (!file || !*file || input_.empty() || folder_.empty()) return false;
+    const fs::path p = resolved(file);
+    return !p.empty() && (p == input_ || strictly_inside(folder_, p));
+  }
+  fs::path input_, folder_;
+};
+
+// ---- glTF / GLB JSON checks ------------------------------------------------------------------
+
+std::string percent_decoded(const std::string& s) {
+  std::string out;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '%' && i + 2 < s.size() && std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
+        std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
+      out.push_back(static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16)));
+      i += 2;
+    } else {
+      out.push_back(s[i]);
+    }
+  }
+  return out;
+}
+
+struct GltfContext {
+  const std::string& path;
+  const InputLimits& limits;
+  fs::path folder;                      // the glTF's own folder, resolved
+  std::optional<std::uintmax_t> glb_bin;  // bytes of a GLB's BIN chunk (buffer 0 without uri)
+};
+
+std::string quoted(const std::string& s) { return "'" + one_line(s.substr(0, 80)) + (s.size() > 80 ? "...'" : "'"); }
+
+/// Checks one URI: a data: URI within limits.max_data_uri_bytes, or a relative file name whose
+/// file lies inside the glTF's folder. Returns the bytes it provides (nullopt: no such file).
+std::optional<std::uintmax_t> check_uri(const GltfContext& c, const std::string& what, const std::string& uri) {
+  if (uri.size() >= 5 && lower(uri.substr(0, 5)) == "data:") {
+    const std::size_t comma = uri.find(',');
+    if (comma == std::string::npos) fail(c.path, what + ": a data: URI without its ','", "re-export the file");
+    const bool base64 = lower(uri.substr(0, comma)).find(";base64") != std::string::npos;
+    const std::uintmax_t payload = uri.size() - comma - 1;
+    const std::uintmax_t bytes = base64 ? (payload + 3) / 4 * 3 : payload;
+    const auto limit = static_cast<std::uintmax_t>(std::max<std::int64_t>(c.limits.max_data_uri_bytes, 0));
+    if (bytes > limit)
+      fail(c.path,
+           what + ": its data: URI holds about " + std::to_string(bytes) + " bytes, over the limit of " +
+               std::to_string(limit) + " for data embedded in the JSON",
+           "convert the file to .glb, or keep the buffer in a .bin file next to the .gltf");
+    return bytes;
+  }
+  const std::string todo = "put the file in the glTF's folder and refer to it by a relative name";
+  if (uri.empty()) fail(c.path, what + ": an empty URI", "re-export the file");
+  for (const std::string& u : {uri, percent_decoded(uri)}) {
+    if (u.find('\0') != std::string::npos) fail(c.path, what + ": a URI with a NUL character", "re-export the file");
+    std::size_t k = 0;
+    while (k < u.size() && (std::isalnum(static_cast<unsigned char>(u[k])) || u[k] == '+' || u[k] == '-' || u[k] == '.'))
+      ++k;
+    if (k > 0 && k < u.size() && u[k] == ':' && std::isalpha(static_cast<unsigned char>(u[0])))
+      fail(c.path,
+           what + ": URI " + quoted(uri) + " has the scheme '" + one_line(u.substr(0, std::min<std::size_t>(k, 20))) +
+               ":'; only data: URIs and file names relative to the glTF's folder are read",
+           todo);
+    if (u[0] == '/' || u[0] == '\\')
+      fail(c.path, what + ": URI " + quoted(uri) + " is an absolute path; only files in the glTF's folder are read", todo);
+    std::size_t start = 0;
+    while (start <= u.size()) {
+      const std::size_t end = std::min(u.find_first_of("/\\", start), u.size());
+      if (u.compare(start, end - start, "..") == 0)
+        fail(c.path, what + ": URI " + quoted(uri) + " climbs out of the glTF's folder ('..'); only files in it are read",
+             todo);
+      start = end + 1;
+    }
+  }
+  // The file assimp opens (it does not decode %XX): inside the folder even after symbolic links.
+  const fs::path file = c.folder / uri;
+  const fs::path real = resolved(file);
+  if (real.empty() || !strictly_inside(c.folder, real))
+    fail(c.path, what + ": URI " + quoted(uri) + " leads outside the glTF's folder (a symbolic link)", todo);
+  std::error_code ec;
+  if (!fs::is_regular_file(real, ec)) return std::nullopt;
+  const std::uintmax_t size = fs::file_size(real, ec);
+  return ec ? std::nullopt : std::optional<std::uintmax_t>(size);
+}
+
+/// A JSON number that is a non-negative integer (nullopt otherwise).
+std::optional<std::uintmax_t> count_of(const nlohmann::json& o, const char* key) {
+  const auto it = o.find(key);
+  if (it == o.end() || !it->is_number()) return std::nullopt;
+  const double v = it->get<double>();
+  if (!(v >= 0) || v > 9e18 || v != std::floor(v)) return std::nullopt;
+  return static_cast<std::uintmax_t>(v);
+}
+
+/// Buffers, buffer views and accessors of glTF 2.0: every range inside what backs it (assimp
+/// 5.2.5 allocates and copies by the counts), and the triangle count within the limits.
+void check_gltf2_ranges(const GltfContext& c, const nlohmann::json& j, const std::vector<std::uintmax_t>& buffer_bytes) {
+  auto array = [&](const char* key) -> const nlohmann::json* {
+    const auto it = j.find(key);
+    return it != j.end() && it->is_array() ? &*it : nullptr;
+  };
+  std::vector<std::uintmax_t> view_bytes, view_stride;
+  if (const auto* views = array("bufferViews")) {
+    for (std::size_t v = 0; v < views->size(); ++v) {
+      const auto& view = (*views)[v];
+      const std::string what = "bufferView " + std::to_string(v);
+      if (!view.is_object()) fail(c.path, what + " is not an object", "re-export the file");
+      const auto b = count_of(view, "buffer");
+      const auto len = count_of(view, "byteLength");
+      if (!b || *b >= buffer_bytes.size() || !len)
+        fail(c.path, what + ": no valid 'buffer' index or 'byteLength'", "the file is corrupt: re-export it");
+      const std::uintmax_t off = count_of(view, "byteOffset").value_or(0);
+      if (off > buffer_bytes[*b] || *len > buffer_bytes[*b] - off)
+        fail(c.path,
+             what + " (bytes " + std::to_string(off) + " + " + std::to_string(*len) + ") reaches past the end of buffer " +
+                 std::to_string(*b) + " (" + std::to_string(buffer_bytes[*b]) + " bytes)",
+             "the file is corrupt: re-export it");
+      view_bytes.push_back(*len);
+      view_stride.push_back(count_of(view, "byteStride").value_or(0));
+    }
+  }
+  const auto max_faces = static_cast<std::uintmax_t>(std::max<std::int64_t>(c.limits.max_faces, 0));
+  std::vector<std::uintmax_t> counts;
+  if (const auto* accessors = array("accessors")) {
+    for (std::size_t a = 0; a < accessors->size(); ++a) {
+      const auto& acc = (*accessors)[a];
+      const std::string what = "accessor " + std::to_string(a);
+      if (!acc.is_object()) fail(c.path, what + " is not an object", "re-export the file");
+      const auto count = count_of(acc, "count");
+      if (!count) fail(c.path, what + ": no valid 'count'", "the file is corrupt: re-export it");
+      if (*count > 3 * max_faces)
+        check_counts(c.path, *count, 0, c.limits, what.c_str());  // names the limit
+      counts.push_back(*count);
+      const auto view = count_of(acc, "bufferView");
+      if (!view) continue;  // all zeros (or sparse): nothing read from a buffer
+      if (*view >= view_bytes.size()) fail(c.path, what + ": no bufferView " + std::to_string(*view), "re-export the file");
+      const std::uintmax_t comp = [&]() -> std::uintmax_t {
+        switch (count_of(acc, "componentType").value_or(0)) {
+          case 5120: case 5121: return 1;
+          case 5122: case 5123: return 2;
+          case 5125: case 5126: return 4;
+          default: return 0;
+        }
+      }();
+      const std::string type = acc.contains("type") && acc["type"].is_string() ? acc["type"].get<std::string>() : "";
+      static const std::pair<const char*, std::uintmax_t> types[] = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4},
+                                                                     {"MAT2", 4},   {"MAT3", 9}, {"MAT4", 16}};
+      std::uintmax_t n = 0;
+      for (const auto& [name, k] : types)
+        if (type == name) n = k;
+      if (comp == 0 || n == 0) fail(c.path, what + ": unknown componentType or type", "the file is corrupt: re-export it");
+      if (*count == 0) continue;
+      const std::uintmax_t elem = comp * n, stride = std::max(view_stride[*view], elem);
+      const long double need = static_cast<long double>(count_of(acc, "byteOffset").value_or(0)) +
+                               static_cast<long double>(stride) * static_cast<long double>(*count - 1) + elem;
+      if (need > static_cast<long double>(view_bytes[*view]))
+        fail(c.path,
+             what + " (" + std::to_string(*count) + " items) reads past the end of bufferView " + std::to_string(*view) +
+                 " (" + std::to_string(view_bytes[*view]) + " bytes)",
+             "the file is corrupt: re-export it");
+    }
+  }
+  std::uintmax_t faces = 0, vertices = 0;
+  if (const auto* meshes = array("meshes")) {
+    for (const auto& mesh : *meshes) {
+      if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+      for (const auto& prim : mesh["primitives"]) {
+        if (!prim.is_object()) continue;
+        const std::uintmax_t mode = count_of(prim, "mode").value_or(4);
+        std::optional<std::uintmax_t> pos;
+        if (prim.contains("attributes") && prim["attributes"].is_object()) pos = count_of(prim["attributes"], "POSITION");
+        const auto idx = count_of(prim, "indices");
+        const auto corners = [&](std::optional<std::uintmax_t> a) -> std::uintmax_t {
+          return a && *a < counts.size() ? counts[*a] : 0;
+        };
+        const std::uintmax_t n = idx ? corners(idx) : corners(pos);
+        vertices += corners(pos);
+        faces += mode == 4 ? n / 3 : (mode == 5 || mode == 6) ? (n > 2 ? n - 2 : 0) : 0;
+      }
+    }
+  }
+  check_counts(c.path, vertices, faces, c.limits, "its glTF meshes");
+}
+
+/// Parses the glTF JSON before assimp (io.h): a cut or garbled JSON is refused with a clear
+/// message; URIs must stay inside the file's folder; buffer, view and accessor ranges and the
+/// triangle count are checked; and line-loop primitives are refused: assimp 5.2.5 dereferences
+/// null in its LINE_LOOP code when the indices are out of range (SIGSEGV, found by fuzzing), and
+/// lines are no surface anyway.
+void check_gltf_json(const GltfContext& c, const std::string& text) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object())
-    fail(path, "its glTF JSON does not parse (truncated or garbage)", "re-export the file");
-  const auto meshes = j.find("meshes");
-  if (meshes == j.end() || !meshes->is_array()) return;
-  for (const auto& mesh : *meshes) {
-    if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
-    for (const auto& prim : mesh["primitives"])
-      if (prim.is_object() && prim.contains("mode") && prim["mode"].is_number() && prim["mode"] == 2)
-        fail(path, "has a line-loop primitive (mode 2), which assimp 5.2.5 cannot read safely",
-             "remove line primitives from the file: only triangles are read");
+    fail(c.path, "its glTF JSON does not parse (truncated or garbage)", "re-export the file");
+  // glTF 2.0 lists these as arrays, glTF 1.0 as objects keyed by name: both are walked.
+  std::vector<std::uintmax_t> buffer_bytes;
+  bool buffers_ok = true;
+  for (const char* key : {"buffers", "images", "shaders"}) {
+    const auto list = j.find(key);
+    if (list == j.end() || !(list->is_array() || list->is_object())) continue;
+    std::size_t k = 0;
+    for (const auto& item : *list) {
+      const std::string what = std::string(key).substr(0, std::strlen(key) - 1) + " " + std::to_string(k++);
+      if (!item.is_object()) {
+        buffers_ok = false;
+        continue;
+      }
+      std::optional<std::uintmax_t> have;
+      const auto uri = item.find("uri");
+      if (uri != item.end()) {
+        if (!uri->is_string()) fail(c.path, what + ": its 'uri' is not a string", "re-export the file");
+        have = check_uri(c, what, uri->get<std::string>());
+      } else if (std::strcmp(key, "buffers") == 0 && k == 1) {
+        have = c.glb_bin;
+      }
+      if (std::strcmp(key, "buffers") != 0) continue;
+      const auto stated = count_of(item, "byteLength");
+      if (uri != item.end() && !have)
+        fail(c.path, what + ": its file " + quoted(uri->get<std::string>()) + " is missing from the glTF's folder",
+             "copy the .bin file next to the .gltf");
+      if (stated && have && *stated > *have)
+        fail(c.path,
+             what + " claims " + std::to_string(*stated) + " bytes but its data holds " + std::to_string(*have),
+             "the file is truncated or corrupt: re-export it");
+      if (!stated) buffers_ok = false;
+      buffer_bytes.push_back(stated && have ? *stated : 0);
+    }
   }
+  const auto meshes = j.find("meshes");
+  if (meshes != j.end() && meshes->is_array())
+    for (const auto& mesh : *meshes) {
+      if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
+      for (const auto& prim : mesh["primitives"])
+        if (prim.is_object() && prim.contains("mode") && prim["mode"].is_number() && prim["mode"] == 2)
+          fail(c.path, "has a line-loop primitive (mode 2), which assimp 5.2.5 cannot read safely",
+               "remove line primitives from the file: only triangles are read");
+    }
+  const auto buffers = j.find("buffers");
+  if (buffers_ok && (buffers == j.end() || buffers->is_array())) check_gltf2_ranges(c, j, buffer_bytes);
 }
 
-void check_gltf(const std::string& path, std::uintmax_t size) {
-  const std::string head = read_bytes(path, 0, 4);
-  if (head == "glTF") return;  // binary content under .gltf: assimp reads it as GLB
-  check_gltf_json(path, read_bytes(path, 0, static_cast<std::size_t>(size)));
+GltfContext gltf_context(const std::string& path, const InputLimits& limits) {
+  return GltfContext{path, limits, resolved(fs::absolute(fs::path(path)).parent_path()), std::nullopt};
 }
 
-void check_glb(const std::string& path, std::uintmax_t size) {
+void check_glb(const std::string& path, std::uintmax_t size, const InputLimits& limits) {
   const std::string head = read_bytes(path, 0, 20);
   if (head.size() < 12 || head.compare(0, 4, "glTF") != 0) {
     fail(path, "no 'glTF' magic at the start (not a binary glTF)", "check the file or its extension");
@@ -142,15 +399,61 @@ void check_glb(const std::string& path, std::uintmax_t size) {
          "GLB header announces " + std::to_string(length) + " bytes but the file has " + std::to_string(size) +
              " (truncated)",
          "re-export the file");
-  if (version != 2) return;  // glTF 1.0 binary: left to assimp
+  // glTF 2.0: chunk length, type "JSON"; glTF 1.0 binary: content length, content format 0.
   std::uint32_t json_length = 0, json_type = 0;
   if (head.size() == 20) {
     std::memcpy(&json_length, head.data() + 12, 4);
     std::memcpy(&json_type, head.data() + 16, 4);
   }
-  if (head.size() < 20 || json_type != 0x4E4F534Au || 20 + static_cast<std::uintmax_t>(json_length) > size)
+  const std::uint32_t want_type = version == 2 ? 0x4E4F534Au : 0u;
+  if (head.size() < 20 || json_type != want_type || 20 + static_cast<std::uintmax_t>(json_length) > size)
     fail(path, "GLB without a complete JSON chunk after its header (truncated or corrupt)", "re-export the file");
-  check_gltf_json(path, read_bytes(path, 20, json_length));
+  GltfContext c = gltf_context(path, limits);
+  if (version == 2) {
+    const std::string bin = read_bytes(path, 20 + static_cast<std::uintmax_t>(json_length), 8);
+    std::uint32_t bin_length = 0;
+    if (bin.size() == 8 && bin.compare(4, 4, std::string("BIN\0", 4)) == 0) {
+      std::memcpy(&bin_length, bin.data(), 4);
+      c.glb_bin = std::min<std::uintmax_t>(bin_length, size - 28 - json_length);
+    } else {
+      c.glb_bin = 0;
+    }
+  } else {
+    c.glb_bin = size - 20 - json_length;  // glTF 1.0 binary: the body after the content
+  }
+  check_gltf_json(c, read_bytes(path, 20, json_length));
+}
+
+void check_gltf(const std::string& path, std::uintmax_t size, const InputLimits& limits) {
+  const std::string head = read_bytes(path, 0, 4);
+  if (head == "glTF") return check_glb(path, size, limits);  // binary content under .gltf: read as GLB
+  check_gltf_json(gltf_context(path, limits), read_bytes(path, 0, static_cast<std::size_t>(size)));
+}
+
+/// OBJ has no counts: one pass over its lines counts `v` records and the triangles of the `f`
+/// records (n - 2 for an n-gon), so that a huge file is refused before assimp parses it.
+void check_obj_counts(const std::string& path, const InputLimits& limits) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+  std::string line;
+  std::uintmax_t vertices = 0, faces = 0;
+  while (std::getline(in, line)) {
+    const std::size_t p = line.find_first_not_of(" \t");
+    if (p == std::string::npos || p + 1 >= line.size() || (line[p + 1] != ' ' && line[p + 1] != '\t')) continue;
+    if (line[p] == 'v') {
+      ++vertices;
+    } else if (line[p] == 'f') {
+      std::uintmax_t corners = 0;
+      bool in_token = false;
+      for (std::size_t k = p + 1; k < line.size(); ++k) {
+        const bool space = line[k] == ' ' || line[k] == '\t' || line[k] == '\r';
+        corners += !space && !in_token;
+        in_token = !space;
+      }
+      if (corners >= 3) faces += corners - 2;
+    }
+  }
+  check_counts(path, vertices, faces, limits, "the OBJ file");
 }
 
 /// assimp falls back to sniffing the content with every importer when the one for the extension
@@ -173,9 +476,11 @@ void keep_only_importers_for(Assimp::Importer& importer, const std::string& ext)
     if (b && importer.UnregisterLoader(b) == AI_SUCCESS) delete b;
 }
 
-void read_with_assimp(const std::string& path, const std::string& ext, const std::string& format, Soup& soup) {
+void read_with_assimp(const std::string& path, const std::string& ext, const std::string& format,
+                      const InputLimits& limits, Soup& soup) {
   Assimp::Importer importer;
   keep_only_importers_for(importer, ext);
+  importer.SetIOHandler(new ConfinedIOSystem(path));  // the importer owns it
   const aiScene* scene = nullptr;
   try {
     // No aiProcess_Triangulate: on malformed meshes it hit an ai_assert that abort()s (Debian's
@@ -196,6 +501,7 @@ void read_with_assimp(const std::string& path, const std::string& ext, const std
   auto add_mesh = [&](const aiMesh* mesh, const aiMatrix4x4& m) {
     const std::size_t base = soup.positions.size();
     checked_index(path, base + mesh->mNumVertices, "vertices");
+    check_counts(path, base + mesh->mNumVertices, soup.triangles.size() + mesh->mNumFaces, limits, "its meshes");
     for (unsigned v = 0; v < mesh->mNumVertices; ++v) {
       const aiVector3D p = m * mesh->mVertices[v];
       soup.positions.emplace_back(p.x, p.y, p.z);
@@ -216,6 +522,7 @@ void read_with_assimp(const std::string& path, const std::string& ext, const std
         if (mirrored) std::swap(t[1], t[2]);
         soup.triangles.push_back(t);
       }
+      if (face.mNumIndices > 3) check_counts(path, 0, soup.triangles.size(), limits, "its polygons");
     }
   };
   while (!stack.empty()) {
@@ -237,6 +544,10 @@ void read_with_assimp(const std::string& path, const std::string& ext, const std
 }  // namespace
 
 MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
+  return read_mesh_file(path, InputLimits{}, report);
+}
+
+MeshData read_mesh_file(const std::string& path, const InputLimits& limits, MeshReadReport* report) {
   MeshReadReport local;
   MeshReadReport& r = report ? *report : local;
   r = MeshReadReport{};
@@ -261,21 +572,23 @@ MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
 
   Soup soup;
   if (r.format == "ply") {
-    read_ply(path, soup);
+    read_ply(path, size, limits, soup);
   } else if (r.format == "off") {
-    read_off(path, size, soup);
+    read_off(path, size, limits, soup);
   } else {
     if (r.format == "obj") check_obj_tail(path, size);
-    if (r.format == "stl") check_stl(path, size);
-    if (r.format == "glb") check_glb(path, size);
-    if (r.format == "gltf") check_gltf(path, size);
+    if (r.format == "obj") check_obj_counts(path, limits);
+    if (r.format == "stl") check_stl(path, size, limits);
+    if (r.format == "glb") check_glb(path, size, limits);
+    if (r.format == "gltf") check_gltf(path, size, limits);
     static const std::pair<const char*, const char*> names[] = {
         {"obj", "Wavefront OBJ"}, {"stl", "STL"}, {"gltf", "glTF"}, {"glb", "GLB"}};
     std::string name = r.format;
     for (const auto& [k, v] : names)
       if (r.format == k) name = v;
-    read_with_assimp(path, ext.substr(1), name, soup);
+    read_with_assimp(path, ext.substr(1), name, limits, soup);
   }
+  check_counts(path, soup.positions.size(), soup.triangles.size(), limits, "the file");
 
   for (std::size_t v = 0; v < soup.positions.size(); ++v) {
     const Vec3& p = soup.positions[v];
@@ -301,7 +614,7 @@ MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
 MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options, MeshReadReport* report) {
   MeshReadReport local;
   MeshReadReport& r = report ? *report : local;
-  MeshData data = read_mesh_file(path, &r);
+  MeshData data = read_mesh_file(path, options.limits, &r);
   try {
     repair_mesh(data.mesh, &data.face_colours, options, &r);
     Connectivity check(data.mesh);  // the contract of the result; throws if repair missed a case

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/core/limits.h"
 #include "surftex/core/types.h"
 #include "surftex/mesh/trimesh.h"
 
@@ -31,6 +32,8 @@ struct MeshReadOptions {
   double drop_components_below = 0.0;
   /// Split non-manifold vertices and edges where that is safe (else refuse).
   bool repair_nonmanifold = true;
+  /// What the file may claim before anything is allocated (core/limits.h: faces).
+  InputLimits limits;
 };
 
 /// A mesh as read, with optional per-face colours (PLY with face colours, our own outputs).
@@ -42,7 +45,10 @@ struct MeshData {
 /// Reads a mesh file, format by extension (and content where the extension is ambiguous),
 /// triangulating polygons. Returns the raw triangles with duplicate vertices welded.
 /// Throws IoError (missing/unreadable), FormatError (wrong format, truncated, garbage,
-/// NaN/inf coordinates, indices out of range), each with a one-line message naming the file.
+/// NaN/inf coordinates, indices out of range, more faces than limits.max_faces, a glTF that
+/// refers to a file outside its own folder), each with a one-line message naming the file.
+MeshData read_mesh_file(const std::string& path, const InputLimits& limits, MeshReadReport* report = nullptr);
+/// read_mesh_file with the default limits.
 MeshData read_mesh_file(const std::string& path, MeshReadReport* report = nullptr);
 
 /// read_mesh_file, then validation and repair (repair.h): a manifold, consistently oriented
@@ -75,5 +81,13 @@ MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options 
 // OBJ whose last line is cut inside a `v` or `f` record is refused. An OBJ cut exactly at a line
 // end (or inside the last number of a complete-looking record) cannot be told apart from a
 // complete file and is read: OBJ has no counts to check.
+// Limits (core/limits.h), checked before the libraries allocate: the face (and 3x vertex)
+// counts a header claims (binary STL, PLY elements, OFF, glTF accessors; OBJ by a pre-scan of
+// its `f` records), every PLY element's count against the bytes the file has, and glTF buffers
+// (byteLength against the bytes that back it, data: URIs against max_data_uri_bytes).
+// Containment: a glTF's buffer, image and shader URIs must be relative file names inside its
+// folder (no scheme, no absolute path, no `..` segment, no symlink out) or data: URIs; and
+// assimp reads through an IOSystem that opens nothing outside the input's folder (so an OBJ's
+// `mtllib ../x` is skipped, not read).
 
 }  // namespace surftex

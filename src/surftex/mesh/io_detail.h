@@ -2,6 +2,7 @@
 // and the helpers that word their one-line errors. Not part of the library's interface.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <fstream>
@@ -10,6 +11,7 @@
 #include <vector>
 
 #include "surftex/core/error.h"
+#include "surftex/core/limits.h"
 #include "surftex/core/types.h"
 #include "surftex/mesh/trimesh.h"
 
@@ -55,9 +57,23 @@ inline Index checked_index(const std::string& path, std::size_t n, const char* w
   return static_cast<Index>(n);
 }
 
+/// Refuses counts over the limits (faces after triangulation; vertices up to 3x as many).
+inline void check_counts(const std::string& path, std::uintmax_t vertices, std::uintmax_t faces,
+                         const InputLimits& limits, const char* where) {
+  const auto max_faces = static_cast<std::uintmax_t>(std::max<std::int64_t>(limits.max_faces, 0));
+  if (faces > max_faces)
+    fail(path, std::string(where) + " claims " + std::to_string(faces) + " faces, over the limit of " +
+                   std::to_string(max_faces),
+         "raise it with --max-faces-in (InputLimits::max_faces) if the file is genuine");
+  if (vertices > 3 * max_faces)
+    fail(path, std::string(where) + " claims " + std::to_string(vertices) + " vertices, over the limit of " +
+                   std::to_string(3 * max_faces) + " (3x the face limit)",
+         "raise it with --max-faces-in (InputLimits::max_faces) if the file is genuine");
+}
+
 /// PLY and OFF through CGAL's polygon-soup readers (io_soup.cpp, compiled in the library's one
 /// CGAL translation unit), with checks before and after that catch what CGAL misses.
-void read_ply(const std::string& path, Soup& soup);
-void read_off(const std::string& path, std::uintmax_t file_size, Soup& soup);
+void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup);
+void read_off(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup);
 
 }  // namespace surftex::io_detail

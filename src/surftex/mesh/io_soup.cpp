@@ -55,12 +55,43 @@ void add_points(const std::string& path, const std::vector<CgalPoint>& points, S
 /// fuzzing), skips properties of unknown types (misreading all the data after them), and
 /// resizes each list to its count before reading its items (so a 32-bit count could allocate
 /// gigabytes).
-void check_ply_header(const std::string& path, const std::string& head) {
+void check_ply_header(const std::string& path, const std::string& head, std::uintmax_t file_size,
+                      const InputLimits& limits) {
   static const char* scalar_types[] = {"char",   "int8",  "uchar", "uint8",  "short",   "int16",  "ushort", "uint16",
                                        "int",    "int32", "uint",  "uint32", "float",   "float32", "double", "float64"};
   static const char* count_types[] = {"char", "int8", "uchar", "uint8", "short", "int16", "ushort", "uint16"};
   auto is_one_of = [](const std::string& t, const auto& list) {
     return std::any_of(std::begin(list), std::end(list), [&](const char* x) { return t == x; });
+  };
+  auto type_bytes = [](const std::string& t) -> std::uintmax_t {
+    if (t == "char" || t == "int8" || t == "uchar" || t == "uint8") return 1;
+    if (t == "short" || t == "int16" || t == "ushort" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
+  // Every element's items must fit the file: at least its properties' bytes (binary) or two
+  // characters per property (ascii: a digit and a separator), and at least one byte per item, so
+  // that a header cannot make CGAL loop over 2^64 empty items or reserve for them.
+  struct Element {
+    std::string name;
+    std::uintmax_t count = 0, min_bytes = 0;
+  };
+  std::vector<Element> elements;
+  bool binary = false;
+  auto check_sizes = [&] {
+    std::uintmax_t vertices = 0, faces = 0;
+    long double need = 0;
+    for (const Element& e : elements) {
+      need += static_cast<long double>(e.count) * std::max<std::uintmax_t>(e.min_bytes, 1);
+      if (e.name == "vertex") vertices = e.count;
+      if (e.name == "face") faces = e.count;
+    }
+    check_counts(path, vertices, faces, limits, "PLY header");
+    if (need > static_cast<long double>(file_size))
+      fail(path,
+           "PLY header announces more items (" + std::to_string(vertices) + " vertices, " + std::to_string(faces) +
+               " faces) than its " + std::to_string(file_size) + " bytes can hold (truncated, or a corrupt header)",
+           "re-export the file");
   };
   std::istringstream lines(head);
   std::string line;
@@ -79,15 +110,24 @@ void check_ply_header(const std::string& path, const std::string& head) {
       if (keyword != "format" || (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") ||
           version.empty())
         fail(path, where + " is not 'format ascii|binary_little_endian|binary_big_endian 1.0'", "check the file");
+      binary = format != "ascii";
       continue;
     }
     if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
-    if (keyword == "end_header") return;
+    if (keyword == "end_header") {
+      check_sizes();
+      return;
+    }
     if (keyword == "element") {
       std::string name, count;
       tok >> name >> count;
       if (name.empty() || count.empty() || !std::all_of(count.begin(), count.end(), [](char c) { return c >= '0' && c <= '9'; }))
         fail(path, where + ": 'element' needs a name and a non-negative count", "check the file");
+      if (count.size() > 18)
+        fail(path, where + ": element '" + one_line(name.substr(0, 40)) + "' claims " + one_line(count.substr(0, 40)) +
+                       " items (corrupt header)",
+             "re-export the file");
+      elements.push_back({name, std::stoull(count), 0});
       in_element = true;
     } else if (keyword == "property") {
       if (!in_element) fail(path, where + ": 'property' before any 'element'", "check the file");
@@ -98,8 +138,11 @@ void check_ply_header(const std::string& path, const std::string& head) {
           fail(path, where + ": list count type '" + a + "' (only 8- and 16-bit counts are read)",
                "re-save the PLY with 'property list uchar int vertex_indices'");
         if (!is_one_of(b, scalar_types)) fail(path, where + ": unknown list item type '" + b + "'", "check the file");
+        elements.back().min_bytes += binary ? type_bytes(a) : 2;
       } else if (!is_one_of(type, scalar_types) || a.empty()) {
         fail(path, where + ": unknown property type '" + type + "'", "check the file");
+      } else {
+        elements.back().min_bytes += binary ? type_bytes(type) : 2;
       }
     } else {
       fail(path, where + ": unknown keyword '" + one_line(keyword.substr(0, 40)) + "'", "check the file");
@@ -110,11 +153,11 @@ void check_ply_header(const std::string& path, const std::string& head) {
 
 }  // namespace
 
-void read_ply(const std::string& path, Soup& soup) {
+void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup) {
   const std::string head = read_bytes(path, 0, 1 << 16);
   if (head.rfind("ply", 0) != 0)
     fail(path, "does not start with 'ply' (not a PLY file, or garbage)", "check the file or its extension");
-  check_ply_header(path, head);
+  check_ply_header(path, head, file_size, limits);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
   CGAL::IO::set_mode(in, CGAL::IO::BINARY);
@@ -164,12 +207,13 @@ struct BoundedPolygon {
 
 }  // namespace
 
-void read_off(const std::string& path, std::uintmax_t file_size, Soup& soup) {
+void read_off(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup) {
   {
     std::ifstream hin(path, std::ios::binary);
     if (!hin) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
     CGAL::File_scanner_OFF scanner(hin, false);
     if (hin.fail()) fail(path, "no valid OFF header (\"OFF\", then vertex, face and edge counts)", "check the file");
+    check_counts(path, scanner.size_of_vertices(), scanner.size_of_facets(), limits, "OFF header");
     // Each vertex takes at least 6 bytes ("0 0 0\n"), each face at least 8 ("3 0 1 2\n").
     const double need = 6.0 * static_cast<double>(scanner.size_of_vertices()) +
                         8.0 * static_cast<double>(scanner.size_of_facets());

@@ -98,7 +98,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // --- load
   stage("load");
   auto t0 = std::chrono::steady_clock::now();
-  const Image raw = load_image(job.sample);
+  const Image raw = load_image(job.sample, job.limits);
   int K = job.levels;
   std::vector<std::string> sample_warnings;
   const Image sample = prepare_sample(raw, K, sample_warnings);
@@ -106,7 +106,9 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   TriMesh surface;
   if (job.mesh) {
     MeshReadReport mr;
-    surface = load_mesh(*job.mesh, MeshReadOptions{}, &mr);
+    MeshReadOptions mo;
+    mo.limits = job.limits;
+    surface = load_mesh(*job.mesh, mo, &mr);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
   }
   rep.seconds_load = seconds_since(t0);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "surftex/core/limits.h"
 #include "surftex/synth/synthesize.h"
 
 namespace surftex {
@@ -24,6 +25,7 @@ struct SynthJob {
   SynthesisOptions synthesis;
   std::vector<std::string> outputs;   ///< .ply, .glb, .png
   std::optional<std::string> stats;   ///< .json
+  InputLimits limits;                 ///< for the sample and mesh files (core/limits.h)
   /// Receives one line per warning (sample resized, levels lowered, mesh repaired, ...).
   std::function<void(const std::string&)> warn;
   /// Receives the name of each stage as it starts ("load", "remesh", "analysis", ...).

@@ -1,0 +1,355 @@
+// Hostile and odd input files (issue 23, docs/security.md): glTF references that try to leave
+// their folder, headers that claim absurd sizes, coordinates in absurd units, and the files
+// kept from fuzzing (tests/regress/), through the library and through the command-line tool.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <zlib.h>
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "surftex/core/error.h"
+#include "surftex/eval/result.h"
+#include "surftex/image/image.h"
+#include "surftex/mesh/io.h"
+#include "test_util.h"
+
+using namespace surftex;
+namespace fs = std::filesystem;
+
+namespace {
+
+void write_all(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+std::string base64(const std::string& in) {
+  static const char* t = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  std::size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const unsigned v = (unsigned char)in[i] << 16 | (unsigned char)in[i + 1] << 8 | (unsigned char)in[i + 2];
+    for (int k = 3; k >= 0; --k) out.push_back(t[(v >> (6 * k)) & 63]);
+  }
+  if (i + 1 == in.size()) {
+    const unsigned v = (unsigned char)in[i] << 16;
+    out += std::string{t[v >> 18], t[(v >> 12) & 63], '=', '='};
+  } else if (i + 2 == in.size()) {
+    const unsigned v = (unsigned char)in[i] << 16 | (unsigned char)in[i + 1] << 8;
+    out += std::string{t[v >> 18], t[(v >> 12) & 63], t[(v >> 6) & 63], '='};
+  }
+  return out;
+}
+
+// 36 bytes: one triangle's three float positions (what a buffer needs to make a mesh).
+std::string triangle_bytes(float s = 1.f) {
+  const float v[9] = {0, 0, 0, s, 0, 0, 0, s, 0};
+  return std::string(reinterpret_cast<const char*>(v), sizeof v);
+}
+
+// A glTF 2.0 with one triangle whose positions come from a buffer at `uri`.
+std::string gltf_with_buffer(const std::string& uri, std::size_t bytes = 36) {
+  return R"({"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"mesh":0}],)"
+         R"("meshes":[{"primitives":[{"attributes":{"POSITION":0}}]}],)"
+         R"("accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3",)"
+         R"("min":[0,0,0],"max":[1,1,0]}],"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36}],)"
+         R"("buffers":[{"uri":")" +
+         uri + R"(","byteLength":)" + std::to_string(bytes) + "}]}";
+}
+
+std::string what_of(const std::string& path, const InputLimits& limits = {}) {
+  try {
+    read_mesh_file(path, limits);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+struct Outcome {
+  int code;
+  std::string err;
+};
+
+std::string quote(const std::string& s) { return "'" + s + "'"; }
+
+Outcome run_cli(const std::string& args, const std::string& dir) {
+  const std::string err = dir + "/../stderr.txt";
+  const std::string cmd = std::string(SURFTEX_CLI) + " " + args + " >/dev/null 2>" + quote(err) + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  Outcome o{WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), test::read_file(err)};
+  fs::remove(err);
+  return o;
+}
+
+std::size_t files_in(const std::string& dir) {
+  std::size_t n = 0;
+  for (auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+// The refusal contract of the tool: exit 1, one line on stderr naming the problem, no file
+// left in `out_dir`.
+void expect_cli_refusal(const std::string& args, const std::string& needle, const std::string& out_dir) {
+  const std::size_t before = files_in(out_dir);
+  const Outcome o = run_cli(args, out_dir);
+  EXPECT_EQ(o.code, 1) << args << "\n" << o.err;
+  EXPECT_NE(o.err.find(needle), std::string::npos) << "expected '" << needle << "' in: " << o.err;
+  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+  EXPECT_EQ(o.err.rfind("surftex: error: ", 0), 0u) << o.err;
+  EXPECT_EQ(files_in(out_dir), before) << args;
+}
+
+const std::string kSample = test::data_file("textures/granite.png");
+
+// A folder `inside/` holding the glTF, next to `outside/secret.bin`, a valid triangle buffer:
+// were it read, the refusal could not be told from success by its result.
+struct Folders {
+  test::TempDir root;
+  std::string inside = root.file("inside"), outside = root.file("outside"), out = root.file("out");
+  Folders() {
+    fs::create_directories(inside);
+    fs::create_directories(outside);
+    fs::create_directories(out);
+    write_all(outside + "/secret.bin", triangle_bytes());
+  }
+  std::string gltf(const std::string& name, const std::string& uri, std::size_t bytes = 36) {
+    const std::string p = inside + "/" + name;
+    write_all(p, gltf_with_buffer(uri, bytes));
+    return p;
+  }
+};
+
+}  // namespace
+
+// ---- glTF references stay inside the file's folder -----------------------------------------
+
+TEST(GltfContainment, RelativeBufferInsideAndDataUriAreRead) {
+  Folders f;
+  fs::create_directories(f.inside + "/sub");
+  write_all(f.inside + "/sub/tri.bin", triangle_bytes(2.f));
+  const MeshData a = read_mesh_file(f.gltf("a.gltf", "sub/tri.bin"));
+  ASSERT_EQ(a.mesh.num_faces(), 1);
+  EXPECT_EQ(a.mesh.positions[1].x, 2.0);
+  const MeshData b = read_mesh_file(f.gltf("b.gltf", "data:application/octet-stream;base64," + base64(triangle_bytes(3.f))));
+  ASSERT_EQ(b.mesh.num_faces(), 1);
+  EXPECT_EQ(b.mesh.positions[1].x, 3.0);
+  // The same secret, copied inside: read. So the refusals below are about where it lies.
+  fs::copy_file(f.outside + "/secret.bin", f.inside + "/secret.bin");
+  EXPECT_EQ(read_mesh_file(f.gltf("c.gltf", "secret.bin")).mesh.num_faces(), 1);
+}
+
+TEST(GltfContainment, EscapesAbsolutePathsAndSchemesAreRefused) {
+  Folders f;
+  const std::string secret = fs::canonical(f.outside + "/secret.bin").string();
+  const std::pair<std::string, std::string> cases[] = {
+      {"../outside/secret.bin", "climbs out"},
+      {"sub/../../outside/secret.bin", "climbs out"},
+      {"..\\\\outside\\\\secret.bin", "climbs out"},
+      {"%2E%2E/outside/secret.bin", "climbs out"},
+      {"../../../../../../../../etc/passwd", "climbs out"},
+      {secret, "absolute path"},
+      {"/etc/passwd", "absolute path"},
+      {"file://" + secret, "scheme 'file:'"},
+      {"FILE:" + secret, "scheme 'FILE:'"},
+      {"http://example.com/secret.bin", "scheme 'http:'"},
+  };
+  int k = 0;
+  for (const auto& [uri, needle] : cases) {
+    const std::string p = f.gltf("e" + std::to_string(k++) + ".gltf", uri);
+    const std::string msg = what_of(p);
+    EXPECT_NE(msg.find(needle), std::string::npos) << uri << ": " << msg;
+    EXPECT_NE(msg.find("buffer 0"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+  // A symbolic link inside the folder that leads out of it.
+  fs::create_symlink(secret, f.inside + "/link.bin");
+  EXPECT_NE(what_of(f.gltf("link.gltf", "link.bin")).find("leads outside"), std::string::npos);
+  // Image URIs obey the same rule.
+  std::string j = gltf_with_buffer("data:application/octet-stream;base64," + base64(triangle_bytes()));
+  j.insert(j.size() - 1, R"(,"images":[{"uri":"../outside/secret.png"}])");
+  write_all(f.inside + "/img.gltf", j);
+  EXPECT_NE(what_of(f.inside + "/img.gltf").find("image 0"), std::string::npos);
+}
+
+TEST(GltfContainment, GlbWithExternalEscapeIsRefused) {
+  Folders f;
+  const std::string json = gltf_with_buffer("../outside/secret.bin");
+  std::string chunk = json + std::string((4 - json.size() % 4) % 4, ' ');
+  std::string glb = "glTF";
+  auto u32 = [&](std::uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+  u32(2);
+  u32(static_cast<std::uint32_t>(20 + chunk.size()));
+  u32(static_cast<std::uint32_t>(chunk.size()));
+  u32(0x4E4F534Au);
+  glb += chunk;
+  write_all(f.inside + "/m.glb", glb);
+  EXPECT_NE(what_of(f.inside + "/m.glb").find("climbs out"), std::string::npos);
+  // The same bytes named .gltf are read as GLB, and checked the same.
+  write_all(f.inside + "/m2.gltf", glb);
+  EXPECT_NE(what_of(f.inside + "/m2.gltf").find("climbs out"), std::string::npos);
+}
+
+TEST(GltfContainment, DataUrisAreBoundedAndBufferLengthsChecked) {
+  Folders f;
+  const std::string p = f.gltf("d.gltf", "data:application/octet-stream;base64," + base64(triangle_bytes()));
+  InputLimits tight;
+  tight.max_data_uri_bytes = 16;
+  const std::string msg = what_of(p, tight);
+  EXPECT_NE(msg.find("over the limit of 16"), std::string::npos) << msg;
+  EXPECT_NO_THROW(read_mesh_file(p));
+  // A buffer that claims more bytes than its file holds.
+  fs::copy_file(f.outside + "/secret.bin", f.inside + "/tri.bin");
+  EXPECT_NE(what_of(f.gltf("long.gltf", "tri.bin", 1u << 30)).find("claims 1073741824 bytes"), std::string::npos);
+  EXPECT_NE(what_of(f.gltf("missing.gltf", "nothere.bin")).find("missing"), std::string::npos);
+}
+
+TEST(GltfContainment, ObjMaterialLibraryOutsideIsNotReadButTheMeshIs) {
+  // assimp opens an OBJ's mtllib through the confined IOSystem: outside the folder it is
+  // treated as missing (a warning inside assimp), and the geometry still loads.
+  Folders f;
+  write_all(f.outside + "/evil.mtl", "newmtl x\nKd 1 0 0\n");
+  write_all(f.inside + "/m.obj", "mtllib ../outside/evil.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl x\nf 1 2 3\n");
+  EXPECT_EQ(read_mesh_file(f.inside + "/m.obj").mesh.num_faces(), 1);
+}
+
+TEST(GltfContainment, CliRefusesWithOneLineAndNoOutput) {
+  Folders f;
+  const std::string out = " --faces 200 --levels 2 --out " + quote(f.out + "/r.ply") + " --out " + quote(f.out + "/r.png");
+  const std::string secret = fs::canonical(f.outside + "/secret.bin").string();
+  for (const auto& [uri, needle] : std::vector<std::pair<std::string, std::string>>{
+           {"../outside/secret.bin", "climbs out"}, {"../../../../../../../../../etc/passwd", "climbs out"},
+           {secret, "absolute path"}, {"file://" + secret, "scheme"}})
+    expect_cli_refusal("synth -q --sample " + quote(kSample) + " --mesh " + quote(f.gltf("m.gltf", uri)) + out, needle, f.out);
+  // A data URI over the default limit (16 MiB): a ~22 MB file.
+  const std::string big = f.gltf("big.gltf", "data:application/octet-stream;base64," +
+                                                 std::string((std::size_t(17) << 20) / 3 * 4, 'A'));
+  expect_cli_refusal("synth -q --sample " + quote(kSample) + " --mesh " + quote(big) + out, "data: URI", f.out);
+  fs::remove(big);
+  expect_cli_refusal("info " + quote(f.gltf("i.gltf", "../outside/secret.bin")), "climbs out", f.out);
+}
+
+// ---- limits before allocation --------------------------------------------------------------
+
+namespace {
+
+std::string be32(std::uint32_t v) {
+  return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)};
+}
+
+std::string png_chunk(const std::string& type, const std::string& data) {
+  const std::string td = type + data;
+  return be32(static_cast<std::uint32_t>(data.size())) + td +
+         be32(static_cast<std::uint32_t>(crc32(0, reinterpret_cast<const Bytef*>(td.data()), static_cast<uInt>(td.size()))));
+}
+
+// A complete, well-formed PNG (valid CRCs, IEND) whose IHDR claims w x h RGB pixels, with one
+// tiny IDAT: the header is all it takes to ask a decoder for w * h * 3 bytes.
+std::string png_claiming(std::uint32_t w, std::uint32_t h) {
+  const std::string ihdr = be32(w) + be32(h) + std::string{8, 2, 0, 0, 0};
+  const unsigned char z[] = {0x78, 0x9c, 0x63, 0x00, 0x00, 0x00, 0x01, 0x00, 0x01};
+  return std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) +
+         png_chunk("IDAT", std::string(reinterpret_cast<const char*>(z), sizeof z)) + png_chunk("IEND", "");
+}
+
+// A baseline JPEG header (SOI, SOF0 for w x h with 3 components, EOI): enough for stbi_info.
+std::string jpeg_claiming(std::uint16_t w, std::uint16_t h) {
+  std::string s = "\xFF\xD8";
+  s += std::string("\xFF\xC0\x00\x11\x08", 5) + char(h >> 8) + char(h) + char(w >> 8) + char(w) + '\x03';
+  for (int c = 1; c <= 3; ++c) s += std::string{char(c), '\x11', '\x00'};
+  return s + "\xFF\xD9";
+}
+
+}  // namespace
+
+TEST(InputLimits, ImageHeadersClaimingHugeSizesAreRefusedBeforeDecoding) {
+  test::TempDir d;
+  write_all(d.file("huge.png"), png_claiming(100000, 100000));
+  write_all(d.file("huge.jpg"), jpeg_claiming(60000, 60000));
+  for (const char* name : {"huge.png", "huge.jpg"}) {
+    try {
+      load_image(d.file(name));
+      ADD_FAILURE() << name << " was accepted";
+    } catch (const FormatError& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find("over the limit of 33554432 pixels"), std::string::npos) << m;
+      EXPECT_NE(m.find("--max-pixels"), std::string::npos) << m;
+    }
+  }
+  // The limit is an option: a real texture is refused under a small one, read under the default.
+  InputLimits small;
+  small.max_pixels = 1000;
+  EXPECT_THROW(load_image(kSample, small), FormatError);
+  EXPECT_FALSE(load_image(kSample).empty());
+}
+
+TEST(InputLimits, MeshHeadersClaimingHugeCountsAreRefused) {
+  test::TempDir d;
+  const std::string faces = "2147483648";
+  write_all(d.file("huge.ply"), "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                                "property float y\nproperty float z\nelement face " + faces +
+                                    "\nproperty list uchar int vertex_indices\nend_header\n" + std::string(36, '\0'));
+  write_all(d.file("huge.off"), "OFF\n3 2000000000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  std::string glb_json = R"({"asset":{"version":"2.0"},"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],)"
+                         R"("accessors":[{"componentType":5126,"count":3,"type":"VEC3"},)"
+                         R"({"componentType":5125,"count":6442450944,"type":"SCALAR"}]})";
+  write_all(d.file("huge.gltf"), glb_json);
+  // Each claims more than the limit.
+  EXPECT_NE(what_of(d.file("huge.ply")).find("claims " + faces + " faces, over the limit of 10000000"), std::string::npos)
+      << what_of(d.file("huge.ply"));
+  EXPECT_NE(what_of(d.file("huge.ply")).find("--max-faces-in"), std::string::npos);
+  EXPECT_NE(what_of(d.file("huge.off")).find("claims 2000000000 faces, over the limit"), std::string::npos)
+      << what_of(d.file("huge.off"));
+  EXPECT_NE(what_of(d.file("huge.gltf")).find("over the limit"), std::string::npos) << what_of(d.file("huge.gltf"));
+  // A PLY element of empty items claiming 2^60 of them (nothing to allocate, but a loop).
+  write_all(d.file("loop.ply"), "ply\nformat ascii 1.0\nelement junk 1125899906842624\nelement vertex 3\n"
+                                "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+                                "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_NE(what_of(d.file("loop.ply")).find("more items"), std::string::npos) << what_of(d.file("loop.ply"));
+}
+
+TEST(InputLimits, RealMeshesObeyTheFaceLimitInEveryFormat) {
+  // sphere.obj has 1620 faces; each reader refuses it under a limit of 1000 and reads it under 2000.
+  const std::string obj = test::data_file("meshes/sphere.obj");
+  InputLimits small, enough;
+  small.max_faces = 1000;
+  enough.max_faces = 2000;
+  EXPECT_NE(what_of(obj, small).find("over the limit of 1000"), std::string::npos) << what_of(obj, small);
+  EXPECT_EQ(what_of(obj, enough), "");
+  // The PLY and OFF copies written from it.
+  test::TempDir d;
+  const MeshData m = read_mesh_file(obj);
+  {
+    std::ofstream off(d.file("s.off"));
+    off << "OFF\n" << m.mesh.num_vertices() << " " << m.mesh.num_faces() << " 0\n";
+    for (const Vec3& p : m.mesh.positions) off << p.x << " " << p.y << " " << p.z << "\n";
+    for (const auto& t : m.mesh.faces) off << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
+  EXPECT_NE(what_of(d.file("s.off"), small).find("over the limit of 1000"), std::string::npos);
+  EXPECT_EQ(what_of(d.file("s.off"), enough), "");
+  // The eval result reader passes the limits on.
+  EXPECT_THROW(load_result(d.file("s.off"), 1, small), FormatError);
+}
+
+TEST(InputLimits, CliFlagsRaiseAndLowerTheLimits) {
+  test::TempDir d;
+  const std::string out_dir = d.file("out");
+  fs::create_directories(out_dir);
+  write_all(d.file("huge.png"), png_claiming(100000, 100000));
+  const std::string out = " --out " + quote(out_dir + "/r.png");
+  expect_cli_refusal("synth -q --sample " + quote(d.file("huge.png")) + " --plane 16 --levels 2" + out, "--max-pixels", out_dir);
+  expect_cli_refusal("synth -q --sample " + quote(kSample) + " --max-pixels 100 --plane 16 --levels 2" + out, "--max-pixels",
+                     out_dir);
+  expect_cli_refusal("info --max-faces-in 1000 " + quote(test::data_file("meshes/sphere.obj")), "--max-faces-in", out_dir);
+  const Outcome ok = run_cli("info --max-faces-in 2000 " + quote(test::data_file("meshes/sphere.obj")), out_dir);
+  EXPECT_EQ(ok.code, 0) << ok.err;
+}
