@@ -353,3 +353,103 @@ TEST(InputLimits, CliFlagsRaiseAndLowerTheLimits) {
   const Outcome ok = run_cli("info --max-faces-in 2000 " + quote(test::data_file("meshes/sphere.obj")), out_dir);
   EXPECT_EQ(ok.code, 0) << ok.err;
 }
+
+// ---- coordinates in any unit ---------------------------------------------------------------
+
+#include "surftex/mesh/units.h"
+#include "surftex/pipeline/job.h"
+
+namespace {
+
+void write_obj(const std::string& path, const TriMesh& m) {
+  std::ofstream out(path);
+  out.precision(17);
+  for (const Vec3& p : m.positions) out << "v " << p.x << " " << p.y << " " << p.z << "\n";
+  for (const auto& f : m.faces) out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+}
+
+TriMesh scaled(TriMesh m, double s) {
+  for (Vec3& p : m.positions) p = {p.x * s, p.y * s, p.z * s};
+  return m;
+}
+
+SynthJob small_job(const std::string& mesh, const std::string& out) {
+  SynthJob job;
+  job.sample = kSample;
+  job.mesh = mesh;
+  job.faces = 2000;
+  job.levels = 2;
+  job.outputs = {out};
+  return job;
+}
+
+}  // namespace
+
+TEST(AnyUnit, PowerOfTwoRescalingIsExactAndLeavesOrdinaryMeshesAlone) {
+  const TriMesh oct = test::octahedron();  // largest side 2
+  EXPECT_EQ(unit_exponent(oct), 0);
+  EXPECT_EQ(unit_exponent(scaled(oct, 1e5)), 0);
+  EXPECT_EQ(unit_exponent(scaled(oct, std::ldexp(1.0, 100))), 101);
+  EXPECT_EQ(unit_exponent(scaled(oct, std::ldexp(1.0, -100))), -99);
+  TriMesh m = scaled(oct, 1e30 / 3);
+  const int e = unit_exponent(m);
+  TriMesh back = m;
+  scale_by_power_of_two(back, -e);
+  scale_by_power_of_two(back, e);
+  EXPECT_EQ(back.positions, m.positions);  // exact, bit for bit
+}
+
+TEST(AnyUnit, HugeAndTinyMeshesSynthesiseAndComeBackInTheirUnits) {
+  // The two files: a triangle around 1e31 (segfaulted in synthesis) and an octahedron
+  // 1e30 units across (a CGAL assertion in the remesher); and one 1e-25 across.
+  test::TempDir d;
+  TriMesh tri;
+  tri.positions = {{0, 0, 0}, {1e31, 0, 0}, {0, 1e31, 0}};
+  tri.faces = {{0, 1, 2}};
+  write_obj(d.file("tri.obj"), tri);
+  write_obj(d.file("oct.obj"), scaled(test::octahedron(), 5e29));
+  write_obj(d.file("tiny.obj"), scaled(test::octahedron(), 5e-26));
+  for (const auto& [name, half] : std::vector<std::pair<std::string, double>>{{"tri", 1e31}, {"oct", 5e29}, {"tiny", 5e-26}}) {
+    const std::string out = d.file(name + ".ply");
+    ASSERT_NO_THROW(run_synth_job(small_job(d.file(name + ".obj"), out))) << name;
+    const MeshData r = read_mesh_file(out);
+    EXPECT_GT(r.mesh.num_faces(), 1000) << name;
+    double hi = 0;
+    for (const Vec3& p : r.mesh.positions) hi = std::max({hi, std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+    // In the file's units (the remeshed triangle's boundary cuts its corners a little).
+    EXPECT_NEAR(hi / half, 1.0, 0.15) << name;
+  }
+}
+
+TEST(AnyUnit, ScalingByAPowerOfTwoScalesTheOutputExactly) {
+  // The octahedron with largest side 1 is ordinary (not rescaled); times 2^100 it is rescaled by
+  // 2^-100 inside, so the method sees the same numbers: the same colours, positions x 2^100.
+  test::TempDir d;
+  const TriMesh unit = scaled(test::octahedron(), 0.5);
+  write_obj(d.file("a.obj"), unit);
+  write_obj(d.file("b.obj"), scaled(unit, std::ldexp(1.0, 100)));
+  run_synth_job(small_job(d.file("a.obj"), d.file("a.ply")));
+  run_synth_job(small_job(d.file("b.obj"), d.file("b.ply")));
+  const MeshData a = read_mesh_file(d.file("a.ply")), b = read_mesh_file(d.file("b.ply"));
+  ASSERT_EQ(a.mesh.faces, b.mesh.faces);
+  EXPECT_EQ(a.face_colours, b.face_colours);
+  EXPECT_EQ(scaled(a.mesh, std::ldexp(1.0, 100)).positions, b.mesh.positions);
+}
+
+TEST(AnyUnit, CoordinatesBeyondFloatRangeAreRefusedClearly) {
+  test::TempDir d;
+  write_obj(d.file("big.obj"), scaled(test::octahedron(), 1e39));
+  write_obj(d.file("small.obj"), scaled(test::octahedron(), 1e-33));
+  // assimp reads OBJ coordinates as 32-bit floats (1e39 becomes inf); PLY doubles are read as such.
+  EXPECT_NE(what_of(d.file("big.obj")).find("infinite"), std::string::npos) << what_of(d.file("big.obj"));
+  write_all(d.file("big.ply"), "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
+                               "property double z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+                               "0 0 0\n1e39 0 0\n0 1e39 0\n3 0 1 2\n");
+  EXPECT_NE(what_of(d.file("big.ply")).find("beyond +-1e38"), std::string::npos) << what_of(d.file("big.ply"));
+  EXPECT_NE(what_of(d.file("small.obj")).find("below 1e-30"), std::string::npos) << what_of(d.file("small.obj"));
+  const std::string out_dir = d.file("out");
+  fs::create_directories(out_dir);
+  expect_cli_refusal("synth -q --sample " + quote(kSample) + " --mesh " + quote(d.file("big.obj")) + " --faces 500 --out " +
+                         quote(out_dir + "/x.ply"),
+                     "rescale the model", out_dir);
+}

@@ -13,6 +13,7 @@
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
+#include "surftex/mesh/units.h"
 #include "surftex/pipeline/job.h"
 
 namespace {
@@ -93,7 +94,12 @@ int run_info(const std::string& path, std::int64_t faces, int levels, bool json,
     t0 = Clock::now();
     RemeshOptions ro;
     ro.target_faces = base_target_faces(faces, levels);
-    const TriMesh base = remesh_to_base(mesh, ro);
+    // In absurd units, remeshed scaled by a power of two and mapped back (mesh/units.h).
+    TriMesh scaled = mesh;
+    const int unit = unit_exponent(scaled);
+    scale_by_power_of_two(scaled, -unit);
+    TriMesh base = remesh_to_base(scaled, ro);
+    scale_by_power_of_two(base, unit);
     out = compute_mesh_stats(base);
     out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   }

@@ -8,6 +8,7 @@
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/image/raster.h"
 #include "surftex/mesh/io.h"
+#include "surftex/mesh/units.h"
 
 namespace surftex {
 
@@ -145,6 +146,8 @@ ResultTexture load_result(const std::string& path, int levels, const InputLimits
   MeshData d = read_mesh_file(path, limits);
   if (d.face_colours.size() != static_cast<std::size_t>(d.mesh.num_faces()))
     throw FormatError("result '" + path + "' has no face colours; give a PLY written by surftex synth");
+  // Metrics are unit-free: a result in absurd units is evaluated scaled by a power of two.
+  scale_by_power_of_two(d.mesh, -unit_exponent(d.mesh));
   FaceSignal colours(d.face_colours.size());
   for (std::size_t f = 0; f < colours.size(); ++f)
     for (int c = 0; c < 3; ++c) colours[f][c] = d.face_colours[f][c] / 255.0f;

@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -34,6 +35,9 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace io_detail;
+
+constexpr double kMaxCoordinate = 1e38;  // below FLT_MAX (3.4e38), with room for subdivision
+constexpr double kMinExtent = 1e-30;     // differences stay normal 32-bit floats
 
 std::string lower(std::string s) {
   for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
@@ -593,7 +597,29 @@ MeshData read_mesh_file(const std::string& path, const InputLimits& limits, Mesh
   for (std::size_t v = 0; v < soup.positions.size(); ++v) {
     const Vec3& p = soup.positions[v];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
-      fail(path, "vertex " + std::to_string(v) + " has a NaN or infinite coordinate", "fix or re-export the file");
+      fail(path,
+           "vertex " + std::to_string(v) + " has a NaN or infinite coordinate (or, in OBJ, STL and glTF, one beyond " +
+               "+-3.4e38: their reader holds 32-bit floats)",
+           "fix or rescale the model");
+    // Any unit works inside (mesh/units.h), but the outputs (PLY, GLB) store 32-bit floats.
+    if (std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)}) > kMaxCoordinate)
+      fail(path,
+           "vertex " + std::to_string(v) + " has a coordinate beyond +-1e38, which the outputs' 32-bit floats cannot hold",
+           "rescale the model (any unit up to that works)");
+  }
+  if (!soup.positions.empty()) {
+    double lo = soup.positions[0].x, hi = lo, extent = 0;
+    for (int axis = 0; axis < 3; ++axis) {
+      auto coord = [axis](const Vec3& p) { return axis == 0 ? p.x : axis == 1 ? p.y : p.z; };
+      lo = hi = coord(soup.positions[0]);
+      for (const Vec3& p : soup.positions) lo = std::min(lo, coord(p)), hi = std::max(hi, coord(p));
+      extent = std::max(extent, hi - lo);
+    }
+    char across[32];
+    std::snprintf(across, sizeof across, "%.3g", extent);
+    if (extent > 0 && extent < kMinExtent)
+      fail(path, "the mesh is only " + std::string(across) + " units across, below 1e-30 (32-bit floats lose it)",
+           "rescale the model (any unit above that works)");
   }
   if (soup.triangles.empty())
     fail(path, "no triangles (" + std::to_string(soup.positions.size()) + " vertices, no faces)",

@@ -18,6 +18,7 @@
 #include "surftex/mesh/export.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
+#include "surftex/mesh/units.h"
 #include "surftex/render/render.h"
 #include "surftex/synth/targets.h"
 
@@ -111,6 +112,12 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     surface = load_mesh(*job.mesh, mo, &mr);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
   }
+  // A mesh in absurd units (1e30 across, or 1e-30) is worked on scaled by 2^-unit, exactly, and
+  // every output mapped back (mesh/units.h); ordinary meshes have unit == 0.
+  std::int64_t scale_faces = 0;
+  if (job.mesh && job.faces == 0 && job.scale > 0) scale_faces = faces_for_scale(surface, job.scale, sample.width);
+  const int unit = unit_exponent(surface);
+  scale_by_power_of_two(surface, -unit);
   rep.seconds_load = seconds_since(t0);
 
   // --- analysis, on a second thread while the surface is remeshed: the exemplar and its
@@ -144,7 +151,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   FaceHierarchy target;
   if (job.mesh) {
     std::int64_t finest = job.faces;
-    if (finest == 0 && job.scale > 0) finest = faces_for_scale(surface, job.scale, sample.width);
+    if (finest == 0 && job.scale > 0) finest = scale_faces;
     if (finest == 0) finest = kDefaultFaces;
     RemeshOptions ro;
     ro.target_faces = base_target_faces(finest, K);
@@ -182,7 +189,12 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // --- write
   stage("write");
   t0 = std::chrono::steady_clock::now();
-  const TriMesh& fine = target.finest().mesh;
+  TriMesh fine_in_units;
+  if (unit != 0) {
+    fine_in_units = target.finest().mesh;
+    scale_by_power_of_two(fine_in_units, unit);
+  }
+  const TriMesh& fine = unit != 0 ? fine_in_units : target.finest().mesh;
   const FaceColours colours = to_face_colours(R.G.back());
   for (const std::string& out : job.outputs) {
     const std::string e = extension_of(out);
@@ -191,7 +203,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     } else if (e == ".glb") {
       write_glb(out, fine, colours);
     } else if (job.mesh) {
-      save_png(render_preview(fine, colours), out);
+      save_png(render_preview(target.finest().mesh, colours), out);  // (the view fits any unit)
     } else {
       save_png(plane_image(target, R.G.back(), job.plane), out);
     }
