@@ -25,6 +25,7 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(STB REQUIRED IMPORTED_TARGET stb)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+find_package(ZLIB REQUIRED)  # image.cpp: bounds a PNG's inflated size before stb inflates it
 
 # One source list per room (src/surftex/<room>/sources.cmake appends to SURFTEX_SOURCES).
 set(SURFTEX_SOURCES "")
@@ -43,7 +44,7 @@ endif()
 target_compile_definitions(surftex PUBLIC SURFTEX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(surftex
   PUBLIC OpenMP::OpenMP_CXX Threads::Threads
-  PRIVATE assimp::assimp PkgConfig::STB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  PRIVATE assimp::assimp PkgConfig::STB ZLIB::ZLIB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 # CGAL (and its -frounding-math) only reaches the files rooms list in SURFTEX_CGAL_SOURCES,
 # compiled as one unity translation unit (CGAL's headers are the slowest part of the build).
 if(SURFTEX_CGAL_SOURCES)

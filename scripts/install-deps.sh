@@ -8,6 +8,7 @@ PACKAGES=(
   libcgal-dev          # isotropic remeshing, PLY/OFF soup readers (remesh.cpp + io_soup.cpp: one unity TU)
   libassimp-dev        # mesh readers: OBJ, PLY, OFF, STL, glTF/GLB
   libstb-dev           # PNG/JPEG decode, PNG encode
+  zlib1g-dev           # image.cpp: counts a PNG's inflated bytes before stb inflates (decompression bombs)
   libpng-dev libjpeg-dev  # tests/test_image.cpp only: reference decoder, 16-bit PNG and progressive JPEG writers
   libtinygltf-dev nlohmann-json3-dev  # GLB writer
   libcli11-dev         # argument parsing (src/app/main.cpp only)

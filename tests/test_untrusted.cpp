@@ -453,3 +453,57 @@ TEST(AnyUnit, CoordinatesBeyondFloatRangeAreRefusedClearly) {
                          quote(out_dir + "/x.ply"),
                      "rescale the model", out_dir);
 }
+
+// ---- images that make decoders work or allocate far beyond their size ----------------------
+
+TEST(ImageBombs, PngWhoseDataInflatesFarBeyondItsPixelsIsRefused) {
+  // A 16 x 16 RGB PNG whose IDAT inflates to 64 MiB (stb would grow its buffer to hold it all).
+  test::TempDir d;
+  const std::string zeros(std::size_t(64) << 20, '\0');
+  uLongf clen = compressBound(static_cast<uLong>(zeros.size()));
+  std::string z(clen, '\0');
+  ASSERT_EQ(compress2(reinterpret_cast<Bytef*>(z.data()), &clen, reinterpret_cast<const Bytef*>(zeros.data()),
+                      static_cast<uLong>(zeros.size()), 9),
+            Z_OK);
+  z.resize(clen);
+  const std::string ihdr = be32(16) + be32(16) + std::string{8, 2, 0, 0, 0};
+  write_all(d.file("bomb.png"), std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) + png_chunk("IDAT", z) +
+                                    png_chunk("IEND", ""));
+  EXPECT_LT(fs::file_size(d.file("bomb.png")), 200000u);
+  try {
+    load_image(d.file("bomb.png"));
+    ADD_FAILURE() << "accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("decompression bomb"), std::string::npos) << e.what();
+  }
+  // The same pixels, exactly as much data as they need: read.
+  std::string raw;
+  for (int y = 0; y < 16; ++y) raw += std::string(1, '\0') + std::string(48, char(y * 16));
+  clen = compressBound(static_cast<uLong>(raw.size()));
+  z.assign(clen, '\0');
+  ASSERT_EQ(compress2(reinterpret_cast<Bytef*>(z.data()), &clen, reinterpret_cast<const Bytef*>(raw.data()),
+                      static_cast<uLong>(raw.size()), 9),
+            Z_OK);
+  z.resize(clen);
+  write_all(d.file("ok.png"), std::string("\x89PNG\r\n\x1a\n", 8) + png_chunk("IHDR", ihdr) + png_chunk("IDAT", z) +
+                                  png_chunk("IEND", ""));
+  const Image ok = load_image(d.file("ok.png"));
+  ASSERT_EQ(ok.width, 16);
+  EXPECT_FLOAT_EQ(ok.at(3, 15)[1], 240.f / 255.f);
+}
+
+TEST(ImageBombs, JpegWithHundredsOfScansIsRefusedBeforeDecoding) {
+  test::TempDir d;
+  std::string s = "\xFF\xD8";
+  s += std::string("\xFF\xC2\x00\x11\x08\x00\x10\x00\x10\x03", 10);
+  for (int c = 1; c <= 3; ++c) s += std::string{char(c), '\x11', '\x00'};
+  for (int k = 0; k < 101; ++k) s += std::string("\xFF\xDA\x00\x08\x01\x01\x00\x00\x3F\x00\x00", 11);
+  s += "\xFF\xD9";
+  write_all(d.file("scans.jpg"), s);
+  try {
+    load_image(d.file("scans.jpg"));
+    ADD_FAILURE() << "accepted";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("101 scans"), std::string::npos) << e.what();
+  }
+}

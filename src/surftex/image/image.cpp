@@ -2,6 +2,7 @@
 
 #include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cassert>
@@ -76,7 +77,8 @@ bool png_complete(const Bytes& b) {
 // thumbnail does not count) and the entropy-coded data after each SOS (where 0xFF is stuffed
 // as FF 00 and restart markers FF D0..D7 may occur); true when the EOI marker (FF D9) is reached.
 // Bytes after EOI are ignored.
-bool jpeg_complete(const Bytes& b) {
+bool jpeg_complete(const Bytes& b, int* scans) {
+  *scans = 0;
   const std::size_t n = b.size();
   std::size_t p = 2;  // after SOI
   while (p < n) {
@@ -94,6 +96,7 @@ bool jpeg_complete(const Bytes& b) {
     if (len < 2 || p + len > n) return false;
     p += len;
     if (m == 0xDA) {
+      ++*scans;
       // Entropy-coded data until the next marker that is neither stuffing nor a restart.
       while (true) {
         while (p < n && b[p] != 0xFF) ++p;
@@ -146,6 +149,40 @@ bool claimed_size(const Bytes& b, bool png, std::uint32_t* w, std::uint32_t* h) 
   return false;
 }
 
+// A progressive JPEG decodes every scan over the whole image: a small file of many tiny scans
+// costs (scans x pixels). Encoders write about 10 (libjpeg's progression), 20 at most.
+constexpr int kMaxJpegScans = 100;
+
+// The bytes a PNG's zlib stream inflates to, counted with zlib (into a small scratch buffer)
+// up to `limit`: stb inflates into a buffer it doubles without bound (up to 4 GiB), so a
+// "decompression bomb" of a few MB would otherwise take gigabytes. Returns limit + 1 when over.
+std::uint64_t png_inflated_size(const Bytes& b, std::uint64_t limit) {
+  z_stream z{};
+  if (inflateInit(&z) != Z_OK) return limit + 1;
+  unsigned char scratch[1 << 16];
+  std::uint64_t total = 0;
+  bool done = false;
+  for (std::size_t p = 8; p + 8 <= b.size() && !done;) {
+    const std::uint32_t len = be32(&b[p]);
+    if (p + 12 + std::size_t(len) > b.size()) break;
+    if (std::memcmp(&b[p + 4], "IDAT", 4) == 0) {
+      z.next_in = const_cast<unsigned char*>(&b[p + 8]);
+      z.avail_in = len;
+      while (z.avail_in > 0 && !done) {
+        z.next_out = scratch;
+        z.avail_out = sizeof scratch;
+        const int r = inflate(&z, Z_NO_FLUSH);
+        total += sizeof scratch - z.avail_out;
+        if (r == Z_STREAM_END || (r != Z_OK && r != Z_BUF_ERROR) || total > limit) done = true;
+        if (r == Z_BUF_ERROR && z.avail_out != 0) break;  // needs more input: the next IDAT
+      }
+    }
+    p += 12 + std::size_t(len);
+  }
+  inflateEnd(&z);
+  return std::min(total, limit + 1);
+}
+
 Bytes read_file(const std::string& path) {
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
@@ -185,14 +222,30 @@ Image load_image(const std::string& path, const InputLimits& limits) {
     format_error(path, "the file is larger than 2 GiB; use a smaller image");
   if (png && !png_complete(data))
     format_error(path, "the PNG is truncated or corrupt (no IEND chunk); re-export the image");
-  if (jpeg && !jpeg_complete(data))
+  int scans = 0;
+  if (jpeg && !jpeg_complete(data, &scans))
     format_error(path, "the JPEG is truncated or corrupt (no EOI marker); re-export the image");
+  if (scans > kMaxJpegScans)
+    format_error(path, "the JPEG has " + std::to_string(scans) + " scans, more than the " + std::to_string(kMaxJpegScans) +
+                           " any encoder writes (a file built to make decoding slow); re-save it as a baseline JPEG or PNG");
 
   std::uint32_t cw = 0, ch = 0;
   if (claimed_size(data, png, &cw, &ch) && static_cast<std::int64_t>(cw) * ch > limits.max_pixels)
     format_error(path, "its header claims " + std::to_string(cw) + " x " + std::to_string(ch) +
                            " pixels, over the limit of " + std::to_string(limits.max_pixels) +
                            " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
+
+  if (png && data.size() >= 26) {
+    // What the pixels need (IHDR: bit depth, colour type; interlacing adds < 2x), and a margin.
+    static const int channels[7] = {1, 0, 3, 1, 2, 0, 4};
+    const int depth = data[24], type = data[25];
+    const int c = type <= 6 ? std::max(channels[type], 1) : 4;
+    const std::uint64_t row = (std::uint64_t(cw) * std::max(depth, 1) * c + 7) / 8 + 1;
+    const std::uint64_t need = row * ch, allowed = 2 * need + (1u << 20);
+    if (png_inflated_size(data, allowed) > allowed)
+      format_error(path, "the PNG's compressed data inflates to more than twice what its " + std::to_string(cw) + " x " +
+                             std::to_string(ch) + " pixels need (corrupt, or a decompression bomb); re-export the image");
+  }
 
   const auto* buf = data.data();
   const int len = static_cast<int>(data.size());
