@@ -3,7 +3,7 @@
 BUILD ?= build
 JOBS ?= $(shell nproc)
 
-.PHONY: deps configure build demo test bench report approx-quality fuzz clean
+.PHONY: deps configure build demo test bench report approx-quality fuzz sanitize clean
 
 deps:
 	@bash scripts/install-deps.sh
@@ -29,8 +29,21 @@ report: build
 approx-quality: build
 	@bash scripts/approx-quality.sh $(BUILD)
 
+# make fuzz SECONDS=N: every fuzz target for N seconds each (scripts/fuzz.sh, docs/security.md).
+SECONDS ?= 60
 fuzz: deps
-	@bash scripts/fuzz.sh
+	@bash scripts/fuzz.sh $(SECONDS)
+
+# make sanitize: the test suite built with AddressSanitizer + UndefinedBehaviorSanitizer in its
+# own folder (build-asan/), then run (docs/security.md). SANITIZE_TESTS=regex runs a subset.
+SANITIZE_BUILD ?= build-asan
+SANITIZE_TESTS ?=
+sanitize: deps
+	@cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=Release -DSURFTEX_SANITIZE=ON -DSURFTEX_BUILD_BENCH=OFF >/dev/null
+	@cmake --build $(SANITIZE_BUILD) -j$(JOBS)
+	@cd $(SANITIZE_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+	  LSAN_OPTIONS=suppressions=$(CURDIR)/fuzz/lsan.supp UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+	  ctest --output-on-failure -j$(JOBS) $(if $(SANITIZE_TESTS),-R '$(SANITIZE_TESTS)')
 
 clean:
 	@rm -rf $(BUILD)

@@ -1,30 +1,54 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer target for the mesh readers (fuzz/) with clang + AddressSanitizer in
-# build-fuzz/, makes a seed corpus from the small meshes of data/ converted to every
-# format, and fuzzes for the given number of seconds (default 60).
+# Builds the libFuzzer targets (fuzz/) with clang + AddressSanitizer in build-fuzz/, writes their
+# seed corpora (fuzz/make_seed_corpus.cpp, from data/), and fuzzes each target in turn, one job
+# at a time, for SECONDS seconds each (default 60). Prints executions and rates per target.
 # Usage: scripts/fuzz.sh [SECONDS] [extra libFuzzer flags...]
-# The corpus, the crash artifacts and the log go to a fresh /tmp/surftex-fuzz-run-* directory.
+#   FUZZ_TARGETS="mesh_obj image_png" limits the targets (default: all of them).
+#   FUZZ_RUNS=N stops each target after N executions (whichever of time and runs comes first).
+# Seeds also include tests/regress/<target>/ (inputs that once crashed: test_untrusted replays
+# them). Corpora, crash artifacts and logs go to a fresh /tmp/surftex-fuzz-run-* directory.
 set -euo pipefail
 seconds=${1:-60}
 shift || true
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-data=$(cd "$root/data/meshes" && pwd)
 build=$root/build-fuzz
+all="mesh_obj mesh_ply mesh_off mesh_stl mesh_gltf mesh_glb image_png image_jpeg eval_result"
+targets=${FUZZ_TARGETS:-$all}
 
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_COMPILER=clang++ \
   -DSURFTEX_BUILD_FUZZ=ON -DSURFTEX_BUILD_TESTS=OFF -DSURFTEX_BUILD_BENCH=OFF -DSURFTEX_NATIVE=OFF >/dev/null
-cmake --build "$build" -j2 --target fuzz_mesh_reader make_seed_corpus
+build_targets=(make_seed_corpus)
+for t in $targets; do build_targets+=("fuzz_$t"); done
+cmake --build "$build" -j2 --target "${build_targets[@]}"
 
 work=$(mktemp -d /tmp/surftex-fuzz-run-XXXXXX)
-mkdir -p "$work/corpus" "$work/artifacts"
-"$build/fuzz/make_seed_corpus" "$work/seeds" "$data/teapot_unclean.obj" "$data/sphere.obj"
-echo "fuzz.sh: $(ls "$work/seeds" | wc -l) seeds in $work/seeds; artifacts in $work/artifacts" >&2
+ASAN_OPTIONS=detect_leaks=0 "$build/fuzz/make_seed_corpus" "$work/seeds" \
+  "$root/data/meshes/teapot_unclean.obj" "$root/data/meshes/sphere.obj" \
+  "$root/data/textures/granite.png" "$root/data/textures/bricks.png"
 
 # allocator_may_return_null: a huge allocation becomes std::bad_alloc (which the readers turn
 # into FormatError) instead of an ASan abort; -rss_limit_mb still catches real memory blow-ups.
 # fuzz/lsan.supp: a leak inside assimp's STL importer (see there).
-ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=1 LSAN_OPTIONS=suppressions=$root/fuzz/lsan.supp \
-  "$build/fuzz/fuzz_mesh_reader" "$work/corpus" "$work/seeds" \
-  -max_total_time="$seconds" -max_len=32768 -timeout=20 -rss_limit_mb=2560 \
-  -artifact_prefix="$work/artifacts/" -print_final_stats=1 "$@" 2>&1 | tee "$work/fuzz.log" | grep -v '^#[0-9]*.*\(NEW\|REDUCE\|pulse\)' || true
-echo "fuzz.sh: log $work/fuzz.log; crashes: $(ls "$work/artifacts" | wc -l)" >&2
+export ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=1
+export LSAN_OPTIONS=suppressions=$root/fuzz/lsan.supp
+runs=()
+if [ -n "${FUZZ_RUNS:-}" ]; then runs=(-runs="$FUZZ_RUNS"); fi
+summary=$work/summary.txt
+printf '%-12s %12s %10s %8s %6s\n' target executions exec/s seconds crashes >"$summary"
+for t in $targets; do
+  mkdir -p "$work/corpus/$t" "$work/artifacts/$t"
+  seeds=("$work/seeds/$t")
+  if [ -d "$root/tests/regress/$t" ]; then seeds+=("$root/tests/regress/$t"); fi
+  log=$work/$t.log
+  start=$(date +%s)
+  "$build/fuzz/fuzz_$t" "$work/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" "${runs[@]}" \
+    -max_len=32768 -timeout=10 -rss_limit_mb=2560 -artifact_prefix="$work/artifacts/$t/" -print_final_stats=1 \
+    "$@" >"$log" 2>&1 || true
+  elapsed=$(( $(date +%s) - start ))
+  execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
+  rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)
+  crashes=$(find "$work/artifacts/$t" -type f | wc -l)
+  printf '%-12s %12s %10s %8s %6s\n' "$t" "${execs:-?}" "${rate:-?}" "$elapsed" "$crashes" | tee -a "$summary"
+done
+echo "fuzz.sh: logs, corpora and artifacts in $work" >&2
+cat "$summary"

@@ -507,3 +507,44 @@ TEST(ImageBombs, JpegWithHundredsOfScansIsRefusedBeforeDecoding) {
     EXPECT_NE(std::string(e.what()).find("101 scans"), std::string::npos) << e.what();
   }
 }
+
+// ---- inputs kept from fuzzing ---------------------------------------------------------------
+
+#include "../fuzz/fuzz_checks.h"
+
+TEST(FuzzRegressions, EveryKeptInputIsAnsweredCleanly) {
+  // Each file of tests/regress/<target>/ through that target's reader and contract (a crash
+  // kills the test; an exception other than surftex::Error fails it).
+  test::TempDir d;
+  int files = 0;
+  for (const auto& target : fs::directory_iterator(SURFTEX_REGRESS_DIR)) {
+    if (!target.is_directory()) continue;
+    const std::string name = target.path().filename().string();
+    for (const auto& input : fs::directory_iterator(target.path())) {
+      ++files;
+      const std::string bytes = test::read_file(input.path().string());
+      std::string why;
+      if (name.rfind("mesh_", 0) == 0) {
+        const std::string p = d.file("input." + name.substr(5));
+        write_all(p, bytes);
+        why = fuzz::check_mesh_file(p);
+      } else if (name == "image_png" || name == "image_jpeg") {
+        const std::string p = d.file(name == "image_png" ? "input.png" : "input.jpg");
+        write_all(p, bytes);
+        why = fuzz::check_image_file(p);
+      } else if (name == "eval_result") {
+        const std::string p = d.file(bytes.rfind("\x89PNG", 0) == 0 ? "input.png" : "input.ply");
+        write_all(p, bytes);
+        why = fuzz::check_result_file(p);
+      } else {
+        ADD_FAILURE() << "unknown target folder " << name;
+      }
+      EXPECT_EQ(why, "") << input.path();
+    }
+  }
+  EXPECT_GE(files, 3);
+  // The issue's hostile glTF (a buffer at ../../../etc/passwd) is refused, not read.
+  fs::create_directories(d.file("in"));
+  fs::copy_file(std::string(SURFTEX_REGRESS_DIR) + "/mesh_gltf/issue23_buffer_etc_passwd.gltf", d.file("in/p.gltf"));
+  EXPECT_NE(what_of(d.file("in/p.gltf")).find("climbs out"), std::string::npos);
+}
