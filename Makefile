@@ -35,12 +35,14 @@ fuzz: deps
 	@bash scripts/fuzz.sh $(SECONDS)
 
 # make sanitize: the test suite built with AddressSanitizer + UndefinedBehaviorSanitizer in its
-# own folder (build-asan/), then run (docs/security.md). SANITIZE_TESTS=regex runs a subset.
+# own folder (build-asan/), then run (docs/security.md). A subset: SANITIZE_TARGETS="test_x ..."
+# builds only those test binaries, SANITIZE_TESTS=regex runs only the tests it matches.
 SANITIZE_BUILD ?= build-asan
+SANITIZE_TARGETS ?=
 SANITIZE_TESTS ?=
 sanitize: deps
 	@cmake -S . -B $(SANITIZE_BUILD) -DCMAKE_BUILD_TYPE=Release -DSURFTEX_SANITIZE=ON -DSURFTEX_BUILD_BENCH=OFF >/dev/null
-	@cmake --build $(SANITIZE_BUILD) -j$(JOBS)
+	@cmake --build $(SANITIZE_BUILD) -j$(JOBS) $(if $(SANITIZE_TARGETS),--target $(SANITIZE_TARGETS))
 	@cd $(SANITIZE_BUILD) && ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
 	  LSAN_OPTIONS=suppressions=$(CURDIR)/fuzz/lsan.supp UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
 	  ctest --output-on-failure -j$(JOBS) $(if $(SANITIZE_TESTS),-R '$(SANITIZE_TESTS)')

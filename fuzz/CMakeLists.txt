@@ -36,6 +36,7 @@ endfunction()
 foreach(fmt obj ply off stl gltf glb)
   surftex_fuzz_target(fuzz_mesh_${fmt} fuzz_mesh.cpp SURFTEX_FUZZ_EXT=".${fmt}")
 endforeach()
+target_compile_definitions(fuzz_mesh_obj PRIVATE SURFTEX_FUZZ_OBJ_CACHE)  # see fuzz_mesh.cpp
 # Images: PNG and JPEG (the same entry; the seed corpus differs).
 surftex_fuzz_target(fuzz_image_png fuzz_image.cpp SURFTEX_FUZZ_EXT=".png")
 surftex_fuzz_target(fuzz_image_jpeg fuzz_image.cpp SURFTEX_FUZZ_EXT=".jpg")

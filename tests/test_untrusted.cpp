@@ -548,3 +548,58 @@ TEST(FuzzRegressions, EveryKeptInputIsAnsweredCleanly) {
   fs::copy_file(std::string(SURFTEX_REGRESS_DIR) + "/mesh_gltf/issue23_buffer_etc_passwd.gltf", d.file("in/p.gltf"));
   EXPECT_NE(what_of(d.file("in/p.gltf")).find("climbs out"), std::string::npos);
 }
+
+// ---- odd but valid inputs keep working --------------------------------------------------------
+
+TEST(OddButValid, ObjRelativeIndicesGiveTheSameMeshAsAbsoluteOnes) {
+  // A cube of quads, once with absolute indices and once with negative (relative) ones, each face
+  // written right after its own four vertices; plus a pentagon cap read as three triangles.
+  test::TempDir d;
+  const double c[8][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {1, 1, 1}, {0, 1, 1}};
+  const int quads[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4}, {1, 2, 6, 5}, {2, 3, 7, 6}, {3, 0, 4, 7}};
+  std::ostringstream abs, rel;
+  int n = 0;
+  for (const auto& q : quads) {
+    for (int k = 0; k < 4; ++k) {
+      const std::string v = "v " + std::to_string(c[q[k]][0]) + " " + std::to_string(c[q[k]][1]) + " " +
+                            std::to_string(c[q[k]][2]) + "\n";
+      abs << v;
+      rel << v;
+    }
+    abs << "f " << n + 1 << " " << n + 2 << " " << n + 3 << " " << n + 4 << "\n";
+    rel << "f -4 -3 -2 -1\n";
+    n += 4;
+  }
+  write_all(d.file("abs.obj"), abs.str());
+  write_all(d.file("rel.obj"), rel.str());
+  const TriMesh a = load_mesh(d.file("abs.obj")), r = load_mesh(d.file("rel.obj"));
+  EXPECT_EQ(a.num_faces(), 12);
+  EXPECT_EQ(a.num_vertices(), 8);  // welded
+  EXPECT_EQ(a.faces, r.faces);
+  EXPECT_EQ(a.positions, r.positions);
+  write_all(d.file("ngon.obj"), "v 0 0 0\nv 2 0 0\nv 3 1 0\nv 1 2 0\nv -1 1 0\nf -5 -4 -3 -2 -1\n");
+  EXPECT_EQ(read_mesh_file(d.file("ngon.obj")).mesh.num_faces(), 3);
+}
+
+TEST(OddButValid, MeshOfManySmallComponentsSynthesises) {
+  // 60 separate tetrahedra: every component is remeshed and textured.
+  test::TempDir d;
+  std::ostringstream obj;
+  for (int c = 0; c < 60; ++c) {
+    const int ox = 3 * (c % 8), oy = 3 * (c / 8);
+    obj << "v " << ox << " " << oy << " 0\nv " << ox + 1 << " " << oy << " 0\nv " << ox << " " << oy + 1 << " 0\nv " << ox
+        << " " << oy << " 1\n";
+    const int b = 4 * c + 1;
+    obj << "f " << b << " " << b + 2 << " " << b + 1 << "\nf " << b << " " << b + 1 << " " << b + 3 << "\nf " << b << " "
+        << b + 3 << " " << b + 2 << "\nf " << b + 1 << " " << b + 2 << " " << b + 3 << "\n";
+  }
+  write_all(d.file("many.obj"), obj.str());
+  SynthJob job = small_job(d.file("many.obj"), d.file("many.ply"));
+  job.faces = 6000;
+  ASSERT_NO_THROW(run_synth_job(job));
+  const MeshData m = read_mesh_file(d.file("many.ply"));
+  Index count = 0;
+  Connectivity(m.mesh).face_components(&count);
+  EXPECT_EQ(count, 60);
+  EXPECT_EQ(m.face_colours.size(), m.mesh.faces.size());
+}
