@@ -75,6 +75,39 @@ void check_ply_header(const std::string& path, const std::string& head, std::uin
   struct Element {
     std::string name;
     std::uintmax_t count = 0, min_bytes = 0;
+    std::vector<std::pair<std::string, std::string>> properties;  // name, type ("list" for lists)
+  };
+  // CGAL's PLY_element::assign casts a property to the type it expects and dereferences the
+  // result unchecked (its assertion is compiled out): x, y, z read as double must be float or
+  // double, and colours, once CGAL has decided an element has them (red|r, green|g, blue|b all
+  // uchar), are read as uchar by the names it chose. Otherwise a SIGSEGV (found by fuzzing).
+  auto check_types = [&](const Element& e) {
+    auto type_of = [&](const std::string& name) -> const std::string* {
+      for (const auto& [n, t] : e.properties)
+        if (n == name) return &t;  // the first of that name, as CGAL looks it up
+      return nullptr;
+    };
+    auto is_uchar = [&](const std::string& name) {
+      const std::string* t = type_of(name);
+      return t && (*t == "uchar" || *t == "uint8");
+    };
+    const bool vertex = e.name == "vertex" || e.name == "vertices";
+    if (vertex)
+      for (const char* axis : {"x", "y", "z"})
+        if (const std::string* t = type_of(axis); t && *t != "float" && *t != "float32" && *t != "double" && *t != "float64")
+          fail(path, "PLY vertex property '" + std::string(axis) + "' has type '" + one_line(t->substr(0, 20)) +
+                         "'; coordinates must be float or double",
+               "re-save the PLY with float coordinates");
+    if (!vertex && e.name != "face") return;
+    if (!((is_uchar("red") || is_uchar("r")) && (is_uchar("green") || is_uchar("g")) && (is_uchar("blue") || is_uchar("b"))))
+      return;
+    const bool long_names = is_uchar("red");
+    static const char* const long_tags[] = {"red", "green", "blue"};
+    static const char* const short_tags[] = {"r", "g", "b"};
+    for (const char* tag : long_names ? long_tags : short_tags)
+      if (type_of(tag) && !is_uchar(tag))
+        fail(path, "PLY " + e.name + " colour property '" + tag + "' is not uchar while the others are",
+             "re-save the PLY with uchar red, green and blue");
   };
   std::vector<Element> elements;
   bool binary = false;
@@ -115,6 +148,7 @@ void check_ply_header(const std::string& path, const std::string& head, std::uin
     }
     if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
     if (keyword == "end_header") {
+      for (const Element& e : elements) check_types(e);
       check_sizes();
       return;
     }
@@ -127,7 +161,7 @@ void check_ply_header(const std::string& path, const std::string& head, std::uin
         fail(path, where + ": element '" + one_line(name.substr(0, 40)) + "' claims " + one_line(count.substr(0, 40)) +
                        " items (corrupt header)",
              "re-export the file");
-      elements.push_back({name, std::stoull(count), 0});
+      elements.push_back({name, std::stoull(count), 0, {}});
       in_element = true;
     } else if (keyword == "property") {
       if (!in_element) fail(path, where + ": 'property' before any 'element'", "check the file");
@@ -139,10 +173,14 @@ void check_ply_header(const std::string& path, const std::string& head, std::uin
                "re-save the PLY with 'property list uchar int vertex_indices'");
         if (!is_one_of(b, scalar_types)) fail(path, where + ": unknown list item type '" + b + "'", "check the file");
         elements.back().min_bytes += binary ? type_bytes(a) : 2;
+        std::string list_name;
+        tok >> list_name;
+        elements.back().properties.emplace_back(list_name, "list");
       } else if (!is_one_of(type, scalar_types) || a.empty()) {
         fail(path, where + ": unknown property type '" + type + "'", "check the file");
       } else {
         elements.back().min_bytes += binary ? type_bytes(type) : 2;
+        elements.back().properties.emplace_back(a, type);
       }
     } else {
       fail(path, where + ": unknown keyword '" + one_line(keyword.substr(0, 40)) + "'", "check the file");
@@ -223,6 +261,32 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
                std::to_string(scanner.size_of_facets()) + " faces, more than its " + std::to_string(file_size) +
                " bytes can hold (truncated, or a wrong header)",
            "re-export the file");
+
+    // CGAL's ascii vertex scanner takes whatever numbers follow x y z (after normals and texture
+    // coordinates) as the colour and reads three of them unchecked: a COFF vertex line with 2
+    // extra numbers, or fewer than the header's layout needs, read past its buffer (found by
+    // fuzzing). Every vertex line must hold the layout's numbers, plus 0, 1, 3 or 4 for colour.
+    if (!scanner.binary() && (scanner.has_colors() || scanner.has_normals() || scanner.has_textures())) {
+      const std::size_t h = scanner.is_homogeneous() ? 1 : 0;
+      const std::size_t base = 3 + h + (scanner.has_normals() ? 3 + h : 0) + (scanner.has_textures() ? 2 + h : 0);
+      std::string line;
+      for (std::size_t v = 0; v < scanner.size_of_vertices();) {
+        if (!std::getline(hin, line)) break;  // short files: CGAL refuses them
+        const std::size_t hash = line.find('#');
+        if (hash != std::string::npos) line.resize(hash);
+        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+        std::istringstream numbers(line);
+        std::size_t k = 0;
+        for (double d; numbers >> d;) ++k;
+        const std::size_t extra = k >= base ? k - base : 99;
+        if (extra == 99 || (scanner.has_colors() ? !(extra == 0 || extra == 1 || extra == 3 || extra == 4) : false))
+          fail(path,
+               "vertex " + std::to_string(v) + " has " + std::to_string(k) + " numbers, which do not fit its header's layout (" +
+                   std::to_string(base) + " per vertex, then 0, 1, 3 or 4 for a colour)",
+               "re-export the file");
+        ++v;
+      }
+    }
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
