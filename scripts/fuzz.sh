@@ -39,11 +39,15 @@ for t in $targets; do
   mkdir -p "$work/corpus/$t" "$work/artifacts/$t"
   seeds=("$work/seeds/$t")
   if [ -d "$root/tests/regress/$t" ]; then seeds+=("$root/tests/regress/$t"); fi
+  # assimp 5.2.5's STL importer leaks when it throws (fuzz/lsan.supp): libFuzzer then runs a full
+  # leak scan after most inputs, which held this target at ~30 executions per second.
+  leaks=()
+  if [ "$t" = mesh_stl ]; then leaks=(-detect_leaks=0); fi
   log=$work/$t.log
   start=$(date +%s)
   "$build/fuzz/fuzz_$t" "$work/corpus/$t" "${seeds[@]}" -max_total_time="$seconds" "${runs[@]}" \
     -max_len=32768 -timeout=10 -rss_limit_mb=2560 -artifact_prefix="$work/artifacts/$t/" -print_final_stats=1 \
-    "$@" >"$log" 2>&1 || true
+    "${leaks[@]}" "$@" >"$log" 2>&1 || true
   elapsed=$(( $(date +%s) - start ))
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   rate=$(sed -n 's/^stat::average_exec_per_sec: *//p' "$log" | tail -1)

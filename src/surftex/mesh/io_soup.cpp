@@ -271,7 +271,11 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
       const std::size_t base = 3 + h + (scanner.has_normals() ? 3 + h : 0) + (scanner.has_textures() ? 2 + h : 0);
       std::string line;
       for (std::size_t v = 0; v < scanner.size_of_vertices();) {
-        if (!std::getline(hin, line)) break;  // short files: CGAL refuses them
+        if (!std::getline(hin, line))  // (CGAL would still read a colour for the missing line)
+          fail(path,
+               "the file ends after " + std::to_string(v) + " of its " + std::to_string(scanner.size_of_vertices()) +
+                   " vertices (truncated)",
+               "re-export the file");
         const std::size_t hash = line.find('#');
         if (hash != std::string::npos) line.resize(hash);
         if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
