@@ -45,3 +45,9 @@ surftex_test(test_coherence test_coherence.cpp)
 surftex_test(test_golden test_golden.cpp)
 # Includes follow the room table of docs/architecture.md (cmake/check_layering.cmake).
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+# Hostile inputs (issue 23, docs/security.md): containment, limits, absurd units, fuzz regressions.
+surftex_test(test_untrusted test_untrusted.cpp)
+find_package(ZLIB REQUIRED)
+target_link_libraries(test_untrusted PRIVATE ZLIB::ZLIB)
+target_compile_definitions(test_untrusted PRIVATE SURFTEX_REGRESS_DIR="${PROJECT_SOURCE_DIR}/tests/regress")
+add_dependencies(test_untrusted surftex_cli)

@@ -128,6 +128,12 @@ int main(int argc, char** argv) {
   std::string stats;
   synth->add_option("--stats", stats, "write run statistics as JSON");
   synth->add_flag("--quiet,-q", quiet, "no progress or messages");
+  // Input limits (core/limits.h), checked before anything is allocated.
+  auto add_limits = [](CLI::App* sub, surftex::InputLimits& l) {
+    sub->add_option("--max-pixels", l.max_pixels, "refuse images with more pixels")->capture_default_str();
+    sub->add_option("--max-faces-in", l.max_faces, "refuse mesh files with more faces")->capture_default_str();
+  };
+  add_limits(synth, job.limits);
 
   // surftex info
   surftex::InfoJob ijob;
@@ -138,6 +144,7 @@ int main(int argc, char** argv) {
   auto* o_info_faces = info->add_option("--faces", info_faces, "finest face count to remesh for");
   info->add_option("--levels", ijob.levels, "levels K (base target = faces / 4^(K-1))")->capture_default_str();
   info->add_flag("--json", info_json, "print JSON");
+  add_limits(info, ijob.limits);
 
   // surftex eval
   surftex::EvalJob ejob;
@@ -155,6 +162,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->capture_default_str();
   eval->add_flag("--json", eval_json, "print JSON");
+  add_limits(eval, ejob.limits);
 
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;

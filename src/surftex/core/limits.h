@@ -1,6 +1,11 @@
-// The ranges of the numbers a user sets (flags of `surftex synth`, `info`, `eval`), each
-// checked once, here, by the library's validate functions; the command line only translates
-// flags. Every check throws InvalidArgument with a one-line message naming the flag.
+// The limits of surftex, in one place.
+// - The ranges of the numbers a user sets (flags of `surftex synth`, `info`, `eval`), each
+//   checked once, here, by the library's validate functions; the command line only translates
+//   flags. Every check throws InvalidArgument with a one-line message naming the flag.
+// - What an input file may make surftex allocate (InputLimits). Every reader of a user's file
+//   (images, meshes, glTF buffers) checks the counts a file's header claims against these
+//   before it allocates anything, and refuses with a one-line error that names the limit and
+//   the flag that raises it. docs/security.md lists every check.
 #pragma once
 
 #include <cmath>
@@ -38,6 +43,25 @@ inline void check_range(double value, double lo, double hi, const std::string& w
     std::snprintf(got, sizeof got, "%g", value);
     throw InvalidArgument(what + " (got " + got + ")");
   }
+}
+
+struct InputLimits {
+  /// Pixels (width x height) of an image file. Decoding costs up to ~30 bytes per pixel (stb's
+  /// buffers, then 12 bytes of float RGB), so the default (2^25 = 33.5 Mpx, e.g. 8192 x 4096)
+  /// stays near 1 GiB. CLI: --max-pixels.
+  std::int64_t max_pixels = std::int64_t(1) << 25;
+  /// Faces of a mesh file, after fan triangulation (vertices may number 3x as many, as in an
+  /// unwelded STL). CLI: --max-faces-in.
+  std::int64_t max_faces = 10'000'000;
+  /// Decoded bytes of one data: URI inside a glTF (JSON text is parsed whole; larger buffers
+  /// belong in a .glb or an external .bin). Not a CLI flag.
+  std::int64_t max_data_uri_bytes = std::int64_t(16) << 20;
+};
+
+inline void check_limits(const InputLimits& l) {
+  if (l.max_pixels <= 0) throw InvalidArgument("--max-pixels must be positive (got " + std::to_string(l.max_pixels) + ")");
+  if (l.max_faces <= 0) throw InvalidArgument("--max-faces-in must be positive (got " + std::to_string(l.max_faces) + ")");
+  if (l.max_data_uri_bytes <= 0) throw InvalidArgument("the data URI limit must be positive");
 }
 
 }  // namespace surftex

@@ -217,6 +217,7 @@ EvalReport run_eval_job(const EvalJob& job) {
   if (job.sample.empty()) throw InvalidArgument("no sample image given: pass --sample IMAGE");
   if (job.result.empty()) throw InvalidArgument("no result given: pass --result FILE (.ply or .png)");
   if (job.levels) check_levels(*job.levels);
+  check_limits(job.limits);
   std::optional<SynthStats> stats;
   if (job.stats) {
     try {
@@ -228,12 +229,12 @@ EvalReport run_eval_job(const EvalJob& job) {
   int K = job.levels ? *job.levels : stats && stats->levels != 0 ? stats->levels : 4;
   check_levels(K);
   std::vector<std::string> warnings;
-  const Image sample = prepare_sample(load_image(job.sample), K, warnings);
+  const Image sample = prepare_sample(load_image(job.sample, job.limits), K, warnings);
   ExemplarOptions eo;
   eo.levels = K;
   eo.neighbourhood_sizes = job.neighbourhood_sizes;
   const Exemplar ex(sample, eo);
-  const ResultTexture r = load_result(job.result, K);
+  const ResultTexture r = load_result(job.result, K, job.limits);
   EvalReport rep = evaluate(ex, r, job.options);
   rep.warnings.insert(rep.warnings.begin(), warnings.begin(), warnings.end());
   rep.synth = std::move(stats);

@@ -8,6 +8,7 @@
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/image/raster.h"
 #include "surftex/mesh/io.h"
+#include "surftex/mesh/units.h"
 
 namespace surftex {
 
@@ -137,15 +138,17 @@ ResultTexture result_from_image(const Image& img, int levels) {
   return r;
 }
 
-ResultTexture load_result(const std::string& path, int levels) {
+ResultTexture load_result(const std::string& path, int levels, const InputLimits& limits) {
   std::string e = std::filesystem::path(path).extension().string();
   std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (e == ".png" || e == ".jpg" || e == ".jpeg") return result_from_image(load_image(path), levels);
+  if (e == ".png" || e == ".jpg" || e == ".jpeg") return result_from_image(load_image(path, limits), levels);
   if (e != ".ply")
     throw FormatError("result '" + path + "': unknown type; give a PLY with face colours or a planar PNG");
-  MeshData d = read_mesh_file(path);
+  MeshData d = read_mesh_file(path, limits);
   if (d.face_colours.size() != static_cast<std::size_t>(d.mesh.num_faces()))
     throw FormatError("result '" + path + "' has no face colours; give a PLY written by surftex synth");
+  // Metrics are unit-free: a result in absurd units is evaluated scaled by a power of two.
+  scale_by_power_of_two(d.mesh, -unit_exponent(d.mesh));
   FaceSignal colours(d.face_colours.size());
   for (std::size_t f = 0; f < colours.size(); ++f)
     for (int c = 0; c < 3; ++c) colours[f][c] = d.face_colours[f][c] / 255.0f;

@@ -2,6 +2,7 @@
 
 #include <stb/stb_image.h>
 #include <stb/stb_image_write.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cassert>
@@ -76,7 +77,8 @@ bool png_complete(const Bytes& b) {
 // thumbnail does not count) and the entropy-coded data after each SOS (where 0xFF is stuffed
 // as FF 00 and restart markers FF D0..D7 may occur); true when the EOI marker (FF D9) is reached.
 // Bytes after EOI are ignored.
-bool jpeg_complete(const Bytes& b) {
+bool jpeg_complete(const Bytes& b, int* scans) {
+  *scans = 0;
   const std::size_t n = b.size();
   std::size_t p = 2;  // after SOI
   while (p < n) {
@@ -94,6 +96,7 @@ bool jpeg_complete(const Bytes& b) {
     if (len < 2 || p + len > n) return false;
     p += len;
     if (m == 0xDA) {
+      ++*scans;
       // Entropy-coded data until the next marker that is neither stuffing nor a restart.
       while (true) {
         while (p < n && b[p] != 0xFF) ++p;
@@ -108,6 +111,76 @@ bool jpeg_complete(const Bytes& b) {
     }
   }
   return false;
+}
+
+// The size a PNG's IHDR (the first chunk, by the standard) or a JPEG's first SOF segment claims,
+// read here rather than by stb, which refuses sizes over 2^31 bytes with only "unknown image
+// type": the limit check then names the real problem. False when no header is found.
+bool claimed_size(const Bytes& b, bool png, std::uint32_t* w, std::uint32_t* h) {
+  if (png) {
+    if (b.size() < 24 || std::memcmp(&b[12], "IHDR", 4) != 0) return false;
+    *w = be32(&b[16]);
+    *h = be32(&b[20]);
+    return true;
+  }
+  std::size_t p = 2;
+  while (p + 4 <= b.size()) {
+    if (b[p] != 0xFF) return false;
+    const unsigned char m = b[p + 1];
+    if (m == 0xFF) {  // fill byte
+      ++p;
+      continue;
+    }
+    if (m == 0xD8 || m == 0x01 || (m >= 0xD0 && m <= 0xD7)) {
+      p += 2;
+      continue;
+    }
+    const std::size_t len = (std::size_t(b[p + 2]) << 8) | b[p + 3];
+    const bool sof = m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC;
+    if (sof) {
+      if (len < 7 || p + 9 > b.size()) return false;
+      *h = (std::uint32_t(b[p + 5]) << 8) | b[p + 6];
+      *w = (std::uint32_t(b[p + 7]) << 8) | b[p + 8];
+      return true;
+    }
+    if (m == 0xDA || m == 0xD9 || len < 2) return false;  // scan data before any SOF
+    p += 2 + len;
+  }
+  return false;
+}
+
+// A progressive JPEG decodes every scan over the whole image: a small file of many tiny scans
+// costs (scans x pixels). Encoders write about 10 (libjpeg's progression), 20 at most.
+constexpr int kMaxJpegScans = 100;
+
+// The bytes a PNG's zlib stream inflates to, counted with zlib (into a small scratch buffer)
+// up to `limit`: stb inflates into a buffer it doubles without bound (up to 4 GiB), so a
+// "decompression bomb" of a few MB would otherwise take gigabytes. Returns limit + 1 when over.
+std::uint64_t png_inflated_size(const Bytes& b, std::uint64_t limit) {
+  z_stream z{};
+  if (inflateInit(&z) != Z_OK) return limit + 1;
+  unsigned char scratch[1 << 16];
+  std::uint64_t total = 0;
+  bool done = false;
+  for (std::size_t p = 8; p + 8 <= b.size() && !done;) {
+    const std::uint32_t len = be32(&b[p]);
+    if (p + 12 + std::size_t(len) > b.size()) break;
+    if (std::memcmp(&b[p + 4], "IDAT", 4) == 0) {
+      z.next_in = const_cast<unsigned char*>(&b[p + 8]);
+      z.avail_in = len;
+      while (z.avail_in > 0 && !done) {
+        z.next_out = scratch;
+        z.avail_out = sizeof scratch;
+        const int r = inflate(&z, Z_NO_FLUSH);
+        total += sizeof scratch - z.avail_out;
+        if (r == Z_STREAM_END || (r != Z_OK && r != Z_BUF_ERROR) || total > limit) done = true;
+        if (r == Z_BUF_ERROR && z.avail_out != 0) break;  // needs more input: the next IDAT
+      }
+    }
+    p += 12 + std::size_t(len);
+  }
+  inflateEnd(&z);
+  return std::min(total, limit + 1);
 }
 
 Bytes read_file(const std::string& path) {
@@ -139,7 +212,7 @@ struct StbFree {
 
 }  // namespace
 
-Image load_image(const std::string& path) {
+Image load_image(const std::string& path, const InputLimits& limits) {
   const Bytes data = read_file(path);
   if (data.empty()) format_error(path, "the file is empty; give a PNG or JPEG image");
   const bool png = is_png(data);
@@ -149,8 +222,30 @@ Image load_image(const std::string& path) {
     format_error(path, "the file is larger than 2 GiB; use a smaller image");
   if (png && !png_complete(data))
     format_error(path, "the PNG is truncated or corrupt (no IEND chunk); re-export the image");
-  if (jpeg && !jpeg_complete(data))
+  int scans = 0;
+  if (jpeg && !jpeg_complete(data, &scans))
     format_error(path, "the JPEG is truncated or corrupt (no EOI marker); re-export the image");
+  if (scans > kMaxJpegScans)
+    format_error(path, "the JPEG has " + std::to_string(scans) + " scans, more than the " + std::to_string(kMaxJpegScans) +
+                           " any encoder writes (a file built to make decoding slow); re-save it as a baseline JPEG or PNG");
+
+  std::uint32_t cw = 0, ch = 0;
+  if (claimed_size(data, png, &cw, &ch) && static_cast<std::int64_t>(cw) * ch > limits.max_pixels)
+    format_error(path, "its header claims " + std::to_string(cw) + " x " + std::to_string(ch) +
+                           " pixels, over the limit of " + std::to_string(limits.max_pixels) +
+                           " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
+
+  if (png && data.size() >= 26) {
+    // What the pixels need (IHDR: bit depth, colour type; interlacing adds < 2x), and a margin.
+    static const int channels[7] = {1, 0, 3, 1, 2, 0, 4};
+    const int depth = data[24], type = data[25];
+    const int c = type <= 6 ? std::max(channels[type], 1) : 4;
+    const std::uint64_t row = (std::uint64_t(cw) * std::max(depth, 1) * c + 7) / 8 + 1;
+    const std::uint64_t need = row * ch, allowed = 2 * need + (1u << 20);
+    if (png_inflated_size(data, allowed) > allowed)
+      format_error(path, "the PNG's compressed data inflates to more than twice what its " + std::to_string(cw) + " x " +
+                             std::to_string(ch) + " pixels need (corrupt, or a decompression bomb); re-export the image");
+  }
 
   const auto* buf = data.data();
   const int len = static_cast<int>(data.size());
@@ -159,6 +254,10 @@ Image load_image(const std::string& path) {
     format_error(path, "cannot decode the header (" + stb_reason() +
                            "); re-export the image as an 8- or 16-bit PNG");
   if (w <= 0 || h <= 0) format_error(path, "the image has zero size; give a non-empty image");
+  if (static_cast<std::int64_t>(w) * h > limits.max_pixels)
+    format_error(path, "its header claims " + std::to_string(w) + " x " + std::to_string(h) + " pixels, over the limit of " +
+                           std::to_string(limits.max_pixels) +
+                           " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
 
   // Another part of a program may have asked stb to flip images; this thread never does.
   stbi_set_flip_vertically_on_load_thread(0);

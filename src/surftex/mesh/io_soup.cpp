@@ -55,12 +55,76 @@ void add_points(const std::string& path, const std::vector<CgalPoint>& points, S
 /// fuzzing), skips properties of unknown types (misreading all the data after them), and
 /// resizes each list to its count before reading its items (so a 32-bit count could allocate
 /// gigabytes).
-void check_ply_header(const std::string& path, const std::string& head) {
+void check_ply_header(const std::string& path, const std::string& head, std::uintmax_t file_size,
+                      const InputLimits& limits) {
   static const char* scalar_types[] = {"char",   "int8",  "uchar", "uint8",  "short",   "int16",  "ushort", "uint16",
                                        "int",    "int32", "uint",  "uint32", "float",   "float32", "double", "float64"};
   static const char* count_types[] = {"char", "int8", "uchar", "uint8", "short", "int16", "ushort", "uint16"};
   auto is_one_of = [](const std::string& t, const auto& list) {
     return std::any_of(std::begin(list), std::end(list), [&](const char* x) { return t == x; });
+  };
+  auto type_bytes = [](const std::string& t) -> std::uintmax_t {
+    if (t == "char" || t == "int8" || t == "uchar" || t == "uint8") return 1;
+    if (t == "short" || t == "int16" || t == "ushort" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;
+  };
+  // Every element's items must fit the file: at least its properties' bytes (binary) or two
+  // characters per property (ascii: a digit and a separator), and at least one byte per item, so
+  // that a header cannot make CGAL loop over 2^64 empty items or reserve for them.
+  struct Element {
+    std::string name;
+    std::uintmax_t count = 0, min_bytes = 0;
+    std::vector<std::pair<std::string, std::string>> properties;  // name, type ("list" for lists)
+  };
+  // CGAL's PLY_element::assign casts a property to the type it expects and dereferences the
+  // result unchecked (its assertion is compiled out): x, y, z read as double must be float or
+  // double, and colours, once CGAL has decided an element has them (red|r, green|g, blue|b all
+  // uchar), are read as uchar by the names it chose. Otherwise a SIGSEGV (found by fuzzing).
+  auto check_types = [&](const Element& e) {
+    auto type_of = [&](const std::string& name) -> const std::string* {
+      for (const auto& [n, t] : e.properties)
+        if (n == name) return &t;  // the first of that name, as CGAL looks it up
+      return nullptr;
+    };
+    auto is_uchar = [&](const std::string& name) {
+      const std::string* t = type_of(name);
+      return t && (*t == "uchar" || *t == "uint8");
+    };
+    const bool vertex = e.name == "vertex" || e.name == "vertices";
+    if (vertex)
+      for (const char* axis : {"x", "y", "z"})
+        if (const std::string* t = type_of(axis); t && *t != "float" && *t != "float32" && *t != "double" && *t != "float64")
+          fail(path, "PLY vertex property '" + std::string(axis) + "' has type '" + one_line(t->substr(0, 20)) +
+                         "'; coordinates must be float or double",
+               "re-save the PLY with float coordinates");
+    if (!vertex && e.name != "face") return;
+    if (!((is_uchar("red") || is_uchar("r")) && (is_uchar("green") || is_uchar("g")) && (is_uchar("blue") || is_uchar("b"))))
+      return;
+    const bool long_names = is_uchar("red");
+    static const char* const long_tags[] = {"red", "green", "blue"};
+    static const char* const short_tags[] = {"r", "g", "b"};
+    for (const char* tag : long_names ? long_tags : short_tags)
+      if (type_of(tag) && !is_uchar(tag))
+        fail(path, "PLY " + e.name + " colour property '" + tag + "' is not uchar while the others are",
+             "re-save the PLY with uchar red, green and blue");
+  };
+  std::vector<Element> elements;
+  bool binary = false;
+  auto check_sizes = [&] {
+    std::uintmax_t vertices = 0, faces = 0;
+    long double need = 0;
+    for (const Element& e : elements) {
+      need += static_cast<long double>(e.count) * std::max<std::uintmax_t>(e.min_bytes, 1);
+      if (e.name == "vertex") vertices = e.count;
+      if (e.name == "face") faces = e.count;
+    }
+    check_counts(path, vertices, faces, limits, "PLY header");
+    if (need > static_cast<long double>(file_size))
+      fail(path,
+           "PLY header announces more items (" + std::to_string(vertices) + " vertices, " + std::to_string(faces) +
+               " faces) than its " + std::to_string(file_size) + " bytes can hold (truncated, or a corrupt header)",
+           "re-export the file");
   };
   std::istringstream lines(head);
   std::string line;
@@ -79,15 +143,25 @@ void check_ply_header(const std::string& path, const std::string& head) {
       if (keyword != "format" || (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") ||
           version.empty())
         fail(path, where + " is not 'format ascii|binary_little_endian|binary_big_endian 1.0'", "check the file");
+      binary = format != "ascii";
       continue;
     }
     if (keyword.empty() || keyword == "comment" || keyword == "obj_info") continue;
-    if (keyword == "end_header") return;
+    if (keyword == "end_header") {
+      for (const Element& e : elements) check_types(e);
+      check_sizes();
+      return;
+    }
     if (keyword == "element") {
       std::string name, count;
       tok >> name >> count;
       if (name.empty() || count.empty() || !std::all_of(count.begin(), count.end(), [](char c) { return c >= '0' && c <= '9'; }))
         fail(path, where + ": 'element' needs a name and a non-negative count", "check the file");
+      if (count.size() > 18)
+        fail(path, where + ": element '" + one_line(name.substr(0, 40)) + "' claims " + one_line(count.substr(0, 40)) +
+                       " items (corrupt header)",
+             "re-export the file");
+      elements.push_back({name, std::stoull(count), 0, {}});
       in_element = true;
     } else if (keyword == "property") {
       if (!in_element) fail(path, where + ": 'property' before any 'element'", "check the file");
@@ -98,8 +172,15 @@ void check_ply_header(const std::string& path, const std::string& head) {
           fail(path, where + ": list count type '" + a + "' (only 8- and 16-bit counts are read)",
                "re-save the PLY with 'property list uchar int vertex_indices'");
         if (!is_one_of(b, scalar_types)) fail(path, where + ": unknown list item type '" + b + "'", "check the file");
+        elements.back().min_bytes += binary ? type_bytes(a) : 2;
+        std::string list_name;
+        tok >> list_name;
+        elements.back().properties.emplace_back(list_name, "list");
       } else if (!is_one_of(type, scalar_types) || a.empty()) {
         fail(path, where + ": unknown property type '" + type + "'", "check the file");
+      } else {
+        elements.back().min_bytes += binary ? type_bytes(type) : 2;
+        elements.back().properties.emplace_back(a, type);
       }
     } else {
       fail(path, where + ": unknown keyword '" + one_line(keyword.substr(0, 40)) + "'", "check the file");
@@ -110,11 +191,11 @@ void check_ply_header(const std::string& path, const std::string& head) {
 
 }  // namespace
 
-void read_ply(const std::string& path, Soup& soup) {
+void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup) {
   const std::string head = read_bytes(path, 0, 1 << 16);
   if (head.rfind("ply", 0) != 0)
     fail(path, "does not start with 'ply' (not a PLY file, or garbage)", "check the file or its extension");
-  check_ply_header(path, head);
+  check_ply_header(path, head, file_size, limits);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
   CGAL::IO::set_mode(in, CGAL::IO::BINARY);
@@ -164,12 +245,13 @@ struct BoundedPolygon {
 
 }  // namespace
 
-void read_off(const std::string& path, std::uintmax_t file_size, Soup& soup) {
+void read_off(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup) {
   {
     std::ifstream hin(path, std::ios::binary);
     if (!hin) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
     CGAL::File_scanner_OFF scanner(hin, false);
     if (hin.fail()) fail(path, "no valid OFF header (\"OFF\", then vertex, face and edge counts)", "check the file");
+    check_counts(path, scanner.size_of_vertices(), scanner.size_of_facets(), limits, "OFF header");
     // Each vertex takes at least 6 bytes ("0 0 0\n"), each face at least 8 ("3 0 1 2\n").
     const double need = 6.0 * static_cast<double>(scanner.size_of_vertices()) +
                         8.0 * static_cast<double>(scanner.size_of_facets());
@@ -179,6 +261,36 @@ void read_off(const std::string& path, std::uintmax_t file_size, Soup& soup) {
                std::to_string(scanner.size_of_facets()) + " faces, more than its " + std::to_string(file_size) +
                " bytes can hold (truncated, or a wrong header)",
            "re-export the file");
+
+    // CGAL's ascii vertex scanner takes whatever numbers follow x y z (after normals and texture
+    // coordinates) as the colour and reads three of them unchecked: a COFF vertex line with 2
+    // extra numbers, or fewer than the header's layout needs, read past its buffer (found by
+    // fuzzing). Every vertex line must hold the layout's numbers, plus 0, 1, 3 or 4 for colour.
+    if (!scanner.binary() && (scanner.has_colors() || scanner.has_normals() || scanner.has_textures())) {
+      const std::size_t h = scanner.is_homogeneous() ? 1 : 0;
+      const std::size_t base = 3 + h + (scanner.has_normals() ? 3 + h : 0) + (scanner.has_textures() ? 2 + h : 0);
+      std::string line;
+      for (std::size_t v = 0; v < scanner.size_of_vertices();) {
+        if (!std::getline(hin, line))  // (CGAL would still read a colour for the missing line)
+          fail(path,
+               "the file ends after " + std::to_string(v) + " of its " + std::to_string(scanner.size_of_vertices()) +
+                   " vertices (truncated)",
+               "re-export the file");
+        const std::size_t hash = line.find('#');
+        if (hash != std::string::npos) line.resize(hash);
+        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+        std::istringstream numbers(line);
+        std::size_t k = 0;
+        for (double d; numbers >> d;) ++k;
+        const std::size_t extra = k >= base ? k - base : 99;
+        if (extra == 99 || (scanner.has_colors() ? !(extra == 0 || extra == 1 || extra == 3 || extra == 4) : false))
+          fail(path,
+               "vertex " + std::to_string(v) + " has " + std::to_string(k) + " numbers, which do not fit its header's layout (" +
+                   std::to_string(base) + " per vertex, then 0, 1, 3 or 4 for a colour)",
+               "re-export the file");
+        ++v;
+      }
+    }
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");

@@ -7,6 +7,7 @@
 #include "surftex/hierarchy/base_stats.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
+#include "surftex/mesh/units.h"
 
 namespace surftex {
 
@@ -20,20 +21,29 @@ void validate(const InfoJob& job) {
   if (job.mesh.empty()) throw InvalidArgument("no mesh given: pass a mesh file (surftex info MESH)");
   if (job.faces) check_faces(*job.faces);
   check_levels(job.levels);
+  check_limits(job.limits);
 }
 
 InfoReport run_info_job(const InfoJob& job) {
   validate(job);
   InfoReport rep;
   auto t0 = std::chrono::steady_clock::now();
-  const TriMesh mesh = load_mesh(job.mesh);
+  MeshReadOptions mo;
+  mo.limits = job.limits;
+  const TriMesh mesh = load_mesh(job.mesh, mo);
   rep.input = compute_base_stats(mesh);
   rep.input.seconds = seconds_since(t0);
   if (job.faces) {
     t0 = std::chrono::steady_clock::now();
     RemeshOptions ro;
     ro.target_faces = base_target_faces(*job.faces, job.levels);
-    rep.remeshed = compute_base_stats(remesh_to_base(mesh, ro));
+    // In absurd units, remeshed scaled by a power of two and mapped back (mesh/units.h).
+    TriMesh scaled = mesh;
+    const int unit = unit_exponent(scaled);
+    scale_by_power_of_two(scaled, -unit);
+    TriMesh base = remesh_to_base(scaled, ro);
+    scale_by_power_of_two(base, unit);
+    rep.remeshed = compute_base_stats(base);
     rep.remeshed->seconds = seconds_since(t0);
   }
   return rep;

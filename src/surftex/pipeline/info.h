@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "surftex/core/limits.h"
 #include "surftex/mesh/mesh_stats.h"
 
 namespace surftex {
@@ -15,6 +16,7 @@ struct InfoJob {
   std::string mesh;        ///< OBJ, PLY, OFF, STL, glTF, GLB
   std::optional<std::int64_t> faces;  ///< finest faces to remesh for (none: measure the input only)
   int levels = 4;          ///< K: the base gets faces / 4^(K-1)
+  InputLimits limits;      ///< what the mesh file may make the reader allocate
 };
 
 struct InfoReport {

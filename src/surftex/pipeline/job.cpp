@@ -18,6 +18,7 @@
 #include "surftex/mesh/export.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
+#include "surftex/mesh/units.h"
 #include "surftex/render/render.h"
 #include "surftex/synth/targets.h"
 
@@ -50,6 +51,7 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 }  // namespace
 
 void validate(const SynthJob& job) {
+  check_limits(job.limits);
   if (job.sample.empty()) throw InvalidArgument("no sample image given: pass --sample IMAGE");
   if (job.mesh && job.plane) throw InvalidArgument("give either --mesh or --plane, not both");
   if (!job.mesh && !job.plane) throw InvalidArgument("nothing to texture: pass --mesh FILE or --plane N");
@@ -98,7 +100,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // --- load
   stage("load");
   auto t0 = std::chrono::steady_clock::now();
-  const Image raw = load_image(job.sample);
+  const Image raw = load_image(job.sample, job.limits);
   int K = job.levels;
   std::vector<std::string> sample_warnings;
   const Image sample = prepare_sample(raw, K, sample_warnings);
@@ -106,9 +108,17 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   TriMesh surface;
   if (job.mesh) {
     MeshReadReport mr;
-    surface = load_mesh(*job.mesh, MeshReadOptions{}, &mr);
+    MeshReadOptions mo;
+    mo.limits = job.limits;
+    surface = load_mesh(*job.mesh, mo, &mr);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
   }
+  // A mesh in absurd units (1e30 across, or 1e-30) is worked on scaled by 2^-unit, exactly, and
+  // every output mapped back (mesh/units.h); ordinary meshes have unit == 0.
+  std::int64_t scale_faces = 0;
+  if (job.mesh && !job.faces && job.scale) scale_faces = faces_for_scale(surface, *job.scale, sample.width);
+  const int unit = unit_exponent(surface);
+  scale_by_power_of_two(surface, -unit);
   st.seconds.load = seconds_since(t0);
 
   // --- analysis, on a second thread while the surface is remeshed: the exemplar and its
@@ -141,8 +151,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   t0 = std::chrono::steady_clock::now();
   FaceHierarchy target;
   if (job.mesh) {
-    const std::int64_t finest =
-        job.faces ? *job.faces : job.scale ? faces_for_scale(surface, *job.scale, sample.width) : kDefaultFaces;
+    const std::int64_t finest = job.faces ? *job.faces : job.scale ? scale_faces : kDefaultFaces;
     RemeshOptions ro;
     ro.target_faces = base_target_faces(finest, K);
     TriMesh base = remesh_to_base(surface, ro);
@@ -179,7 +188,12 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // --- write
   stage("write");
   t0 = std::chrono::steady_clock::now();
-  const TriMesh& fine = target.finest().mesh;
+  TriMesh fine_in_units;
+  if (unit != 0) {
+    fine_in_units = target.finest().mesh;
+    scale_by_power_of_two(fine_in_units, unit);
+  }
+  const TriMesh& fine = unit != 0 ? fine_in_units : target.finest().mesh;
   const FaceColours colours = to_face_colours(R.G.back());
   for (const std::string& out : job.outputs) {
     const std::string e = extension_of(out);
@@ -188,7 +202,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     } else if (e == ".glb") {
       write_glb(out, fine, colours);
     } else if (job.mesh) {
-      save_png(render_preview(fine, colours), out);
+      save_png(render_preview(target.finest().mesh, colours), out);  // (the view fits any unit)
     } else {
       save_png(plane_image(target, R.G.back(), *job.plane), out);
     }
