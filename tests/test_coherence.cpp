@@ -1,5 +1,5 @@
 // The coherent candidates of the approximate search (synth/coherence.h) and the search's
-// choice among named candidates (search_approx.h).
+// choice among named candidates (NeighbourSearch::find_among, search.h).
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -134,25 +134,26 @@ TEST(ApproxSearch, ChoosesTheReferenceBestAmongNamedCandidates) {
     for (auto& c : counts) c = static_cast<std::uint32_t>(rng.below(3));
     const Penalty p{counts.data(), 0, &table};
     Query q;
+    std::vector<std::int64_t> among;
     q.dim = C.dim;
     q.rotated.resize(3 * C.dim);
     q.weight.assign(3 * C.dim, 1.f);
     const float* base = C.feature(rng.below(C.size()));
     for (int r = 0; r < 3; ++r)
       for (int t = 0; t < C.dim; ++t) q.rotated[r * C.dim + t] = base[(t + r * C.dim / 3) % C.dim];
-    for (int j = 0; j < 40; ++j) q.candidates.push_back(static_cast<std::int64_t>(rng.below(C.size())));
-    if (i % 5 == 0) q.candidates.push_back(q.candidates.front());  // equal distances: lowest index
-    std::sort(q.candidates.begin(), q.candidates.end());
-    q.candidates.erase(std::unique(q.candidates.begin(), q.candidates.end()), q.candidates.end());
+    for (int j = 0; j < 40; ++j) among.push_back(static_cast<std::int64_t>(rng.below(C.size())));
+    if (i % 5 == 0) among.push_back(among.front());  // equal distances: lowest index
+    std::sort(among.begin(), among.end());
+    among.erase(std::unique(among.begin(), among.end()), among.end());
     Match want;
-    for (std::int64_t c : q.candidates) {
+    for (std::int64_t c : among) {
       float d;
       int r;
       best_rotation(q, C.feature(c), d, r);
       const double pd = p.apply(d, c);
       if (pd < want.penalised || (pd == want.penalised && c < want.candidate)) want = {c, r, pd, d};
     }
-    const Match got = approx.find(q, p);
+    const Match got = approx.find_among(q, p, among);
     EXPECT_EQ(got.candidate, want.candidate) << "query " << i;
     EXPECT_EQ(got.rotation, want.rotation) << "query " << i;
     EXPECT_EQ(got.penalised, want.penalised) << "query " << i;
@@ -161,8 +162,7 @@ TEST(ApproxSearch, ChoosesTheReferenceBestAmongNamedCandidates) {
   bad.dim = C.dim;
   bad.rotated.assign(3 * C.dim, 0.f);
   bad.weight.assign(3 * C.dim, 1.f);
-  bad.candidates = {static_cast<std::int64_t>(C.size())};
-  EXPECT_THROW(approx.find(bad, Penalty{}), InvalidArgument);
+  EXPECT_THROW(approx.find_among(bad, Penalty{}, {static_cast<std::int64_t>(C.size())}), InvalidArgument);
 }
 
 TEST(CoherentSynthesis, SameBytesOnOneAndTwoThreadsAndCloseToExact) {

@@ -1,5 +1,6 @@
 // The accelerated searches (search_exact.h, search_approx.h) and the speculative matching pass
-// (matching_pass.h) against the reference: BruteForceSearch and the sequential pass.
+// (matching_pass.h) against the reference: BruteForceSearch and the sequential pass. The
+// exact-vs-brute tests run once per compiled leaf scan (ExactSearchScan).
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -151,15 +152,47 @@ const std::vector<double>& table_two() {
   return t;
 }
 
+// Every exact-vs-brute test runs once per leaf scan compiled into this build (the portable
+// one always, AVX-512 where the compiler targets it): both must give the reference's matches.
+class ExactSearchScan : public ::testing::TestWithParam<LeafScanKind> {
+ protected:
+  static ExactSearchOptions options() {
+    ExactSearchOptions o;
+    o.scan = GetParam();
+    return o;
+  }
+};
+
 }  // namespace
 
-TEST(ExactSearch, MatchesBruteOnEveryQuery) {
+INSTANTIATE_TEST_SUITE_P(LeafScans, ExactSearchScan, ::testing::ValuesIn(available_leaf_scans()),
+                         [](const ::testing::TestParamInfo<LeafScanKind>& i) { return to_string(i.param); });
+
+TEST(ExactSearch, UsesTheLeafScanAskedFor) {
+  const CandidateSet& C = small_exemplar(3).candidates(2);
+  const std::vector<LeafScanKind> kinds = available_leaf_scans();
+  ASSERT_FALSE(kinds.empty());
+  EXPECT_EQ(kinds.back(), LeafScanKind::kPortable);
+  EXPECT_EQ(ExactSearch(C).leaf_scan(), kinds.front());  // the fastest by default
+  for (LeafScanKind k : kinds) {
+    ExactSearchOptions o;
+    o.scan = k;
+    EXPECT_EQ(ExactSearch(C, o).leaf_scan(), k);
+  }
+  if (kinds.front() != LeafScanKind::kAvx512) {
+    ExactSearchOptions o;
+    o.scan = LeafScanKind::kAvx512;
+    EXPECT_THROW(ExactSearch(C, o), InvalidArgument);  // not in this build
+  }
+}
+
+TEST_P(ExactSearchScan, MatchesBruteOnEveryQuery) {
   const OneThread one;
   const Exemplar& ex = small_exemplar(3);
-  ExactSearchOptions small_leaves;  // a deeper tree than the default on these small sets
+  ExactSearchOptions small_leaves = options();  // a deeper tree than the default on these small sets
   small_leaves.leaf_size = 8;
   for (int k : {0, 2}) {  // 12-face (dim 36) and 36-face (dim 108) neighbourhoods
-    for (const ExactSearchOptions& o : {ExactSearchOptions{}, small_leaves}) {
+    for (const ExactSearchOptions& o : {options(), small_leaves}) {
       const CandidateSet& C = ex.candidates(k);
       const ExactSearch exact(C, o);
       if (o.leaf_size == 8) EXPECT_GT(exact.num_leaves(), 8);
@@ -173,14 +206,14 @@ TEST(ExactSearch, MatchesBruteOnEveryQuery) {
   }
 }
 
-TEST(ExactSearch, MatchesBruteWithAnyWeights) {
+TEST_P(ExactSearchScan, MatchesBruteWithAnyWeights) {
   const OneThread one;
   // Weights the synthesis never makes: single features of a group missing, fractional
   // weights, most of the neighbourhood missing, all of it. The masked bounds keep the groups
   // whose three features have weight 1 and must stay lower bounds whatever the rest is.
   for (int level : {0, 2}) {
     const CandidateSet& C = small_exemplar(3).candidates(level);
-    ExactSearchOptions o;
+    ExactSearchOptions o = options();
     o.leaf_size = 8;
     const ExactSearch exact(C, o);
     const BruteForceSearch brute(C);
@@ -205,7 +238,7 @@ TEST(ExactSearch, MatchesBruteWithAnyWeights) {
   }
 }
 
-TEST(ExactSearch, MatchesBruteWithCoarseStepsAndClampedQueries) {
+TEST_P(ExactSearchScan, MatchesBruteWithCoarseStepsAndClampedQueries) {
   const OneThread one;
   // A few outliers 40 times further out set the integer stages' step, so that the other
   // candidates use a few hundred steps; queries beyond every candidate are clamped. Both must
@@ -213,9 +246,9 @@ TEST(ExactSearch, MatchesBruteWithCoarseStepsAndClampedQueries) {
   CandidateSet C = small_exemplar(3).candidates(2);
   for (std::size_t c = 0; c < C.size(); c += 97)
     for (int t = 0; t < C.dim; ++t) C.features[c * C.dim + t] = 40.f * C.features[c * C.dim + t] - 3000.f;
-  ExactSearchOptions small_leaves;
+  ExactSearchOptions small_leaves = options();
   small_leaves.leaf_size = 8;
-  for (const ExactSearchOptions& o : {ExactSearchOptions{}, small_leaves}) {
+  for (const ExactSearchOptions& o : {options(), small_leaves}) {
     const ExactSearch exact(C, o);
     check_against_brute(C, exact, 31, 200, penalty_table(2.0));
     const BruteForceSearch brute(C);
@@ -237,7 +270,7 @@ TEST(ExactSearch, MatchesBruteWithCoarseStepsAndClampedQueries) {
   }
 }
 
-TEST(ExactSearch, MatchesBruteWhenCandidatesLieWithinAFewSteps) {
+TEST_P(ExactSearchScan, MatchesBruteWhenCandidatesLieWithinAFewSteps) {
   const OneThread one;
   // One outlier far out sets the steps of the integer stages and rows, so that the other
   // candidates lie within a few steps of each other and rounding errors are a large part of
@@ -246,7 +279,7 @@ TEST(ExactSearch, MatchesBruteWhenCandidatesLieWithinAFewSteps) {
   for (const float scale : {100.f, 300.f, 1000.f, 3000.f}) {
     CandidateSet C = small_exemplar(3).candidates(2);
     for (int t = 0; t < C.dim; ++t) C.features[t] = scale * (C.features[t] - 0.5f);
-    const ExactSearch exact(C);
+    const ExactSearch exact(C, options());
     const BruteForceSearch brute(C);
     Rng rng(5);
     for (int i = 0; i < 200; ++i) {
@@ -260,15 +293,15 @@ TEST(ExactSearch, MatchesBruteWhenCandidatesLieWithinAFewSteps) {
   }
 }
 
-TEST(ExactSearch, TrackedCountsGiveTheSameMatches) {
+TEST_P(ExactSearchScan, TrackedCountsGiveTheSameMatches) {
   const OneThread one;
   // As in a pass: counts rise (the matches' and random ones, so that c_min rises past the
   // tracked minima too), the tracking is refreshed every 120 queries.
   for (int level : {0, 2}) {
     const CandidateSet& C = small_exemplar(3).candidates(level);
-    ExactSearchOptions o;
+    ExactSearchOptions o = options();
     o.leaf_size = 8;
-    const ExactSearch exact(C, o);
+    ExactSearch exact(C, o);
     const BruteForceSearch brute(C);
     UsageCounter usage(C.size(), penalty_table(2.0));
     Rng rng(17);
@@ -295,15 +328,15 @@ TEST(ExactSearch, TrackedCountsGiveTheSameMatches) {
   }
 }
 
-TEST(ExactSearch, CountRaisedGivesTheSameMatches) {
+TEST_P(ExactSearchScan, CountRaisedGivesTheSameMatches) {
   const OneThread one;
   // As in run_matching_pass: tracked once, told of every rise (the match's and random ones,
   // and whole count levels so that c_min rises and leaves' minima empty).
   for (int level : {0, 2}) {
     const CandidateSet& C = small_exemplar(3).candidates(level);
-    ExactSearchOptions o;
+    ExactSearchOptions o = options();
     o.leaf_size = 8;
-    const ExactSearch exact(C, o);
+    ExactSearch exact(C, o);
     const BruteForceSearch brute(C);
     UsageCounter usage(C.size(), penalty_table(2.0));
     exact.track_counts(usage.counts().data());
@@ -334,7 +367,7 @@ TEST(ExactSearch, CountRaisedGivesTheSameMatches) {
   }
 }
 
-TEST(ExactSearch, TiesGoToTheLowestIndex) {
+TEST_P(ExactSearchScan, TiesGoToTheLowestIndex) {
   const OneThread one;
   // Every candidate twice (rows i and i + n equal): the reference picks the lower copy, and
   // with counts on the lower copy the upper one.
@@ -342,7 +375,7 @@ TEST(ExactSearch, TiesGoToTheLowestIndex) {
   CandidateSet C = C0;
   C.refs.insert(C.refs.end(), C0.refs.begin(), C0.refs.end());
   C.features.insert(C.features.end(), C0.features.begin(), C0.features.end());
-  const ExactSearch exact(C);
+  const ExactSearch exact(C, options());
   const BruteForceSearch brute(C);
   const std::vector<double> table = penalty_table(2.0);
   std::vector<std::uint32_t> counts(C.size(), 0);
@@ -373,14 +406,18 @@ TEST(ExactSearch, RejectsMismatchedQueries) {
   EXPECT_THROW(ExactSearch(CandidateSet{}), InvalidArgument);
 }
 
-TEST(ApproxSearch, SlackOneIsExactAndTheBoundHolds) {
+TEST_P(ExactSearchScan, ApproxSlackOneIsExactAndTheBoundHolds) {
   const OneThread one;
   const CandidateSet& C = small_exemplar(3).candidates(2);
   ApproxSearchOptions o;
+  o.index = options();
   o.slack = 1.0;
   check_against_brute(C, ApproxSearch(C, o), 31, 100, penalty_table(2.0));
-  const ApproxSearch approx(C);  // the default slack
+  ApproxSearchOptions defaults;
+  defaults.index = options();
+  const ApproxSearch approx(C, defaults);  // the default slack
   ApproxSearchOptions capped;
+  capped.index = options();
   capped.index.leaf_size = 8;
   capped.max_leaves = 1;
   const ApproxSearch one_leaf(C, capped);
@@ -482,7 +519,7 @@ TEST(SearchSynthesis, ApproxGivesAValidTexture) {
   EXPECT_LT(w1a, 2 * w1e + 3) << "approx W1 " << w1a << ", exact " << w1e;
 }
 
-TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
+TEST_P(ExactSearchScan, SpeculationMatchesTheSequentialPass) {
   // A pass with a tiny search set (many conflicts and equal counts): 2 threads, batches of
   // 32, against the same on one thread and against the definition (no read sets: the
   // sequential loop, one face after the other).
@@ -517,9 +554,9 @@ TEST(MatchingPass, SpeculationMatchesTheSequentialPass) {
       G[f] = ex.value(0, C.refs[m.candidate]);
       choice[f] = m.candidate;
     };
-    ExactSearchOptions o;  // a deep tree on this small set
+    ExactSearchOptions o = options();  // a deep tree on this small set
     o.leaf_size = 8;
-    const ExactSearch search(C, o);
+    ExactSearch search(C, o);
     UsageCounter usage(C.size(), penalty_table(2.0));
     const int saved = omp_get_max_threads();
     omp_set_num_threads(threads);

@@ -11,7 +11,7 @@
 // inv[s p + i][A]. The coherent set of f is that face for every neighbour and every rotation,
 // plus f's own source, restricted to the candidates: about 3 x 36 + 1 faces instead of all
 // ~57,000 of a 128 px sample. The search then takes the best of them with the reference's
-// penalised distance (search.h: Query::candidates).
+// penalised distance (NeighbourSearch::find_among, search.h).
 #pragma once
 
 #include <cstdint>

@@ -4,42 +4,47 @@
 #include <limits>
 #include <omp.h>
 
-#include "surftex/synth/search_approx.h"
-#include "surftex/synth/search_exact.h"
-
 namespace surftex {
 
 namespace {
 
-// The exact search can bound subtrees by their smallest count when told the counts only rise
-// (ExactSearch::track_counts), which holds during a pass: tracked from the start of the pass,
-// told of every rise (count_raised) as it is committed.
-struct Tracking {
-  const ExactSearch* exact;
-  Tracking(const NeighbourSearch& s, const UsageCounter& u) : exact(dynamic_cast<const ExactSearch*>(&s)) {
-    if (const auto* a = dynamic_cast<const ApproxSearch*>(&s)) exact = &a->index();
-    if (exact) exact->track_counts(u.counts().data());
-  }
+// The search's pass hooks (NeighbourSearch::begin_pass ...): the counts only rise during a
+// pass, and the search is told of every rise as it is committed (the exact search bounds
+// subtrees by their smallest count with that).
+class PassHooks {
+ public:
+  PassHooks(NeighbourSearch& search, UsageCounter& usage) : search_(search), usage_(usage) { search_.begin_pass(usage_); }
+  ~PassHooks() { search_.end_pass(); }
+  PassHooks(const PassHooks&) = delete;
+  PassHooks& operator=(const PassHooks&) = delete;
   // Adds a choice to the counts and tells the search.
-  void add(UsageCounter& u, std::int64_t candidate) const {
-    u.add(static_cast<std::size_t>(candidate));
-    if (exact) exact->count_raised(static_cast<std::size_t>(candidate));
+  void add(std::int64_t candidate) {
+    usage_.add(static_cast<std::size_t>(candidate));
+    search_.count_raised(static_cast<std::size_t>(candidate));
   }
-  ~Tracking() {
-    if (exact) exact->track_counts(nullptr);
-  }
+
+ private:
+  NeighbourSearch& search_;
+  UsageCounter& usage_;
 };
 
+// The query of face f and the candidates it chooses from.
+void prepare(const MatchingPass& pass, Index f, Query& q, std::vector<std::int64_t>& among) {
+  pass.build_query(f, q);
+  if (pass.candidates_of) pass.candidates_of(f, among);
+}
+
 void run_sequential(const MatchingPass& pass, const std::vector<std::int32_t>& order, std::int64_t from,
-                    const NeighbourSearch& search, UsageCounter& usage) {
+                    NeighbourSearch& search, UsageCounter& usage) {
   Query q;
-  const Tracking tracking(search, usage);
+  std::vector<std::int64_t> among;
+  PassHooks hooks(search, usage);
   const std::int64_t n = static_cast<std::int64_t>(order.size());
   for (std::int64_t i = from; i < n; ++i) {
     const Index f = order[i];
-    pass.build_query(f, q);
-    const Match m = search.find(q, usage.penalty());
-    tracking.add(usage, m.candidate);
+    prepare(pass, f, q, among);
+    const Match m = search.find_among(q, usage.penalty(), among);
+    hooks.add(m.candidate);
     pass.commit(f, m);
     if (pass.progress && (i + 1) % pass.progress_every == 0) pass.progress(i + 1);
   }
@@ -56,7 +61,7 @@ std::int64_t speculative_batch_size(std::int64_t faces) {
 }
 
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
-                       const NeighbourSearch& search, UsageCounter& usage, PassStats* stats) {
+                       NeighbourSearch& search, UsageCounter& usage, PassStats* stats) {
   const std::int64_t n = static_cast<std::int64_t>(order.size());
   PassStats local;
   local.faces = n;
@@ -127,12 +132,13 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
   std::vector<std::int64_t> cand_time(usage.counts().size(), -1);        // position of the count's last rise
   std::int64_t cmin_time = -1;                                            // position of c_min's last rise
   std::vector<Query> queries(static_cast<std::size_t>(B));
+  std::vector<std::vector<std::int64_t>> among(static_cast<std::size_t>(B));
   std::vector<Match> found(static_cast<std::size_t>(B));
   std::vector<std::int64_t> snapshot(static_cast<std::size_t>(B));
   std::vector<std::pair<float, std::int32_t>> key(static_cast<std::size_t>(B));
   std::vector<std::int64_t> group;
   const int size = pass.reads->size;
-  const Tracking tracking(search, usage);
+  PassHooks hooks(search, usage);
   std::int64_t batch = B, failed = 0;  // the batch size and its results that failed a check
   for (std::int64_t s = 0; s < n; s += batch) {
     if (s > 0) {
@@ -148,7 +154,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     #pragma omp parallel for schedule(static)
     for (std::int64_t i = 0; i < nb; ++i) {
       Query& qi = queries[static_cast<std::size_t>(i)];
-      pass.build_query(order[s + i], qi);
+      prepare(pass, order[s + i], qi, among[static_cast<std::size_t>(i)]);
       float sum = 0;
       for (int t = 0; t < qi.dim; ++t) sum += qi.rotated[t];
       key[static_cast<std::size_t>(i)] = {qi.has_wildcards ? -std::numeric_limits<float>::infinity() : sum,
@@ -163,7 +169,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t j = 0; j < nb; ++j) {
       const std::size_t i = static_cast<std::size_t>(key[static_cast<std::size_t>(j)].second);
-      found[i] = search.find(queries[i], p0);
+      found[i] = search.find_among(queries[i], p0, among[i]);
     }
     // Checks (a)-(c) for the result of position i.
     auto still_valid = [&](std::int64_t i) {
@@ -204,8 +210,8 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
         for (std::int64_t g = 0; g < ng; ++g) {
           const std::int64_t k = group[static_cast<std::size_t>(g)];
           const std::size_t r = static_cast<std::size_t>(k - s);
-          pass.build_query(order[k], queries[r]);
-          found[r] = search.find(queries[r], pi);
+          prepare(pass, order[k], queries[r], among[r]);
+          found[r] = search.find_among(queries[r], pi, among[r]);
           snapshot[r] = i;
         }
         local.researched += ng;
@@ -216,7 +222,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
       const Index f = order[i];
       const Match& m = found[static_cast<std::size_t>(i - s)];
       const std::uint32_t c_min = usage.c_min();
-      tracking.add(usage, m.candidate);
+      hooks.add(m.candidate);
       if (usage.c_min() != c_min) cmin_time = i;
       cand_time[static_cast<std::size_t>(m.candidate)] = i;
       face_time[f] = i;

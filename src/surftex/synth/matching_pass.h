@@ -22,6 +22,10 @@ struct MatchingPass {
   const Neighbourhoods* reads = nullptr;
   /// Builds the query of face f from the current values. Must be safe to call concurrently.
   std::function<void(Index f, Query& q)> build_query;
+  /// When set, replaces `among` with the candidates the query of face f chooses from
+  /// (NeighbourSearch::find_among; empty: all), read from the same state as build_query's
+  /// values; called right after build_query. Must be safe to call concurrently.
+  std::function<void(Index f, std::vector<std::int64_t>& among)> candidates_of;
   /// Applies the match of face f (writes the value of f and anything no query reads).
   std::function<void(Index f, const Match& m)> commit;
   /// Called with the number of faces done, every `progress_every` faces.
@@ -42,7 +46,9 @@ struct PassStats {
   std::int64_t min_batch = 0;   ///< the smallest batch size used (the last batch aside)
 };
 
-/// Runs the pass over `order`, using `search` and adding every choice to `usage`.
+/// Runs the pass over `order`, using `search` and adding every choice to `usage`. The pass
+/// calls the search's pass hooks: begin_pass(usage) first, count_raised after every choice
+/// is added, end_pass at the end (also when an exception leaves the pass).
 ///
 /// With `reads` set and a non-decreasing penalty table the pass is speculative, on all OpenMP
 /// threads: batches of up to speculative_batch_size(n) faces are searched in parallel against the
@@ -51,10 +57,11 @@ struct PassStats {
 /// the batch, which are then checked again at theirs (see matching_pass.cpp for the proof).
 /// With an exact search (brute, exact) the output is the sequential definition's; with the
 /// approximate one it is a function of the batches and groups (of n and the checks' outcomes);
-/// either way it does not depend on the number of threads. `search.find` and `build_query` are
-/// called concurrently; `commit` and `progress` only from the calling thread, in order.
+/// either way it does not depend on the number of threads. `search.find_among`, `build_query`
+/// and `candidates_of` are called concurrently; `commit`, `progress` and the hooks only from
+/// the calling thread, in order.
 void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>& order,
-                       const NeighbourSearch& search, UsageCounter& usage, PassStats* stats = nullptr);
+                       NeighbourSearch& search, UsageCounter& usage, PassStats* stats = nullptr);
 
 /// The largest number of faces per speculative batch for a pass over `faces` faces (a function
 /// of the size alone); the pass halves and doubles its batches within that by the share of

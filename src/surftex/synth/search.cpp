@@ -4,8 +4,6 @@
 #include <omp.h>
 
 #include "surftex/core/error.h"
-#include "surftex/synth/search_approx.h"
-#include "surftex/synth/search_exact.h"
 
 namespace surftex {
 
@@ -55,7 +53,7 @@ inline bool better(const Match& a, const Match& b) {
 }  // namespace
 
 Match BruteForceSearch::find(const Query& q, const Penalty& p) const {
-  const CandidateSet& C = *c_;
+  const CandidateSet& C = candidates();
   const std::int64_t n = static_cast<std::int64_t>(C.size());
   Match best;
   // Small sets are not worth the threads.
@@ -74,13 +72,19 @@ Match BruteForceSearch::find(const Query& q, const Penalty& p) const {
   return best;
 }
 
-std::unique_ptr<NeighbourSearch> make_search(SearchKind kind, const CandidateSet& candidates) {
-  switch (kind) {
-    case SearchKind::kBrute: return std::make_unique<BruteForceSearch>(candidates);
-    case SearchKind::kExact: return std::make_unique<ExactSearch>(candidates);
-    case SearchKind::kApprox: return std::make_unique<ApproxSearch>(candidates);
+Match NeighbourSearch::find_among(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const {
+  if (among.empty()) return find(q, p);
+  // The best of the named candidates, as BruteForceSearch measures and orders them (the list
+  // is sorted: a strict comparison keeps the lowest index on ties).
+  const CandidateSet& C = candidates();
+  Match best;
+  for (const std::int64_t c : among) {
+    if (c < 0 || static_cast<std::size_t>(c) >= C.size())
+      throw InvalidArgument("search: candidate " + std::to_string(c) + " is not in the set");
+    const Match m = measure(q, C, p, c);
+    if (m.penalised < best.penalised) best = m;
   }
-  return nullptr;
+  return best.candidate >= 0 ? best : find(q, p);
 }
 
 UsageCounter::UsageCounter(std::size_t n, std::vector<double> factor_sq)

@@ -29,9 +29,6 @@ struct Query {
   /// weight[r * dim + t]: 1 where the value exists, 0 for a wild card.
   std::vector<float> weight;
   bool has_wildcards = false;
-  /// Approximate search only: when not empty, the candidates (sorted, no repeats) the answer
-  /// is chosen from, with the reference's penalised distance and tie-break (coherence.h).
-  std::vector<std::int64_t> candidates;
 };
 
 /// How the count of past choices scales distances: factor_sq[delta] multiplies the raw
@@ -94,24 +91,52 @@ enum class SearchKind { kBrute, kExact, kApprox };
 SearchKind parse_search_kind(const std::string& name);  ///< "brute", "exact", "approx"
 std::string to_string(SearchKind k);
 
-/// A search structure over one level's candidates.
+class UsageCounter;
+
+/// A search structure over one level's candidates (which must outlive it).
+///
+/// The const calls (find, find_among) may run concurrently; the non-const ones (the pass
+/// hooks) only with no search running.
 class NeighbourSearch {
  public:
   virtual ~NeighbourSearch() = default;
+  NeighbourSearch(const NeighbourSearch&) = delete;
+  NeighbourSearch& operator=(const NeighbourSearch&) = delete;
+
+  /// The best match over all candidates (the reference's for brute and exact).
   virtual Match find(const Query& q, const Penalty& p) const = 0;
+
+  /// The best of the candidates `among` (sorted, no repeats), measured and ordered as the
+  /// reference does (coherence.h gives such lists); find(q, p) when `among` is empty or none
+  /// of them has a finite penalised distance. Throws InvalidArgument for an index outside the set.
+  Match find_among(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const;
+
+  /// Pass hooks (run_matching_pass): a pass over `usage`'s counts begins; from then until
+  /// end_pass the counts only rise, each rise announced by count_raised after it. A search
+  /// may keep state about the counts to search faster; results must not change. Defaults:
+  /// nothing.
+  virtual void begin_pass(const UsageCounter& usage) { (void)usage; }
+  virtual void count_raised(std::size_t candidate) { (void)candidate; }
+  virtual void end_pass() {}
+
+  const CandidateSet& candidates() const { return *candidates_; }
+
+ protected:
+  explicit NeighbourSearch(const CandidateSet& candidates) : candidates_(&candidates) {}
+
+ private:
+  const CandidateSet* candidates_;
 };
 
 /// The reference: every candidate, every rotation, vectorised over the vector entries and
 /// split over threads by candidate blocks (result independent of the number of threads).
 class BruteForceSearch : public NeighbourSearch {
  public:
-  explicit BruteForceSearch(const CandidateSet& c) : c_(&c) {}
+  explicit BruteForceSearch(const CandidateSet& c) : NeighbourSearch(c) {}
   Match find(const Query& q, const Penalty& p) const override;
-
- private:
-  const CandidateSet* c_;
 };
 
+/// The search of the given kind over `candidates` (search_factory.cpp).
 std::unique_ptr<NeighbourSearch> make_search(SearchKind kind, const CandidateSet& candidates);
 
 /// Keeps the penalty bookkeeping of one level: counts per candidate, exact c_min.

@@ -3,7 +3,15 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/synthesize.cpp
   src/surftex/synth/targets.cpp
   src/surftex/synth/matching_pass.cpp
+  src/surftex/synth/search_factory.cpp
   src/surftex/synth/search_exact.cpp
+  src/surftex/synth/search_exact_basis.cpp
+  src/surftex/synth/search_exact_tree.cpp
+  src/surftex/synth/search_exact_blocks.cpp
+  src/surftex/synth/search_exact_counts.cpp
+  src/surftex/synth/search_exact_traversal.cpp
+  src/surftex/synth/search_exact_scan_portable.cpp
+  src/surftex/synth/search_exact_scan_avx512.cpp
   src/surftex/synth/search_approx.cpp
   src/surftex/synth/coherence.cpp
 )

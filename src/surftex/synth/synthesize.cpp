@@ -78,7 +78,6 @@ void put_neighbourhood(const Neighbourhoods& N, const FaceSignal& G, Index f, bo
 }
 
 void start_query(Query& q, int dim) {
-  q.candidates.clear();
   q.dim = dim;
   q.rotated.resize(3 * dim);
   q.weight.resize(3 * dim);
@@ -315,7 +314,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     for (int pi = 0; pi < np; ++pi) {
       const CandidateSet& C = *passes[pi].cands;
       std::unique_ptr<NeighbourSearch> pass_search;  // other candidates (Wei & Levoy's two-level)
-      const NeighbourSearch* search = nullptr;
+      NeighbourSearch* search = nullptr;
       if (&C != &ex.candidates(k)) {
         pass_search = make_search(opt.search, C);
         search = pass_search.get();
@@ -337,10 +336,9 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       if (passes[pi].two_level)
         mp.build_query = [&](Index f, Query& q) { build_two_level_query(N, N12, G, R.G[k - 1], f, q); };
       else
-        mp.build_query = [&](Index f, Query& q) {
-          build_query(N, G, f, q);
-          if (coherence) coherence->candidates(N, src, f, q.candidates);
-        };
+        mp.build_query = [&](Index f, Query& q) { build_query(N, G, f, q); };
+      if (coherence)
+        mp.candidates_of = [&](Index f, std::vector<std::int64_t>& among) { coherence->candidates(N, src, f, among); };
       mp.commit = [&](Index f, const Match& m) {
         const CandidateRef& a = C.refs[m.candidate];
         G[f] = ex.value(k, a);
