@@ -6,6 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config
   libcgal-dev          # isotropic remeshing, PLY/OFF soup readers (remesh.cpp + io_soup.cpp: one unity TU)
+  libeigen3-dev        # CGAL's LSCM chart flattening (bake/atlas_cgal.cpp) solves with Eigen
   libassimp-dev        # mesh readers: OBJ, PLY, OFF, STL, glTF/GLB
   libstb-dev           # PNG/JPEG decode, PNG encode
   libpng-dev libjpeg-dev  # tests/test_image.cpp only: reference decoder, 16-bit PNG and progressive JPEG writers

@@ -30,7 +30,7 @@ target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
 target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written
 surftex_test(test_synth test_synth.cpp)
 surftex_test(test_cli test_cli.cpp)
-target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json assimp::assimp)
 add_dependencies(test_cli surftex_cli)
 # Not a test: the helper of scripts/report.sh (make report): sample reduction, HTML and tables.
 add_executable(report_tool ${PROJECT_SOURCE_DIR}/tools/report_tool.cpp)
@@ -42,3 +42,5 @@ surftex_test(test_remesh test_remesh.cpp)
 target_link_libraries(test_remesh PRIVATE nlohmann_json::nlohmann_json)
 surftex_test(test_search test_search.cpp)
 surftex_test(test_coherence test_coherence.cpp)
+surftex_test(test_bake test_bake.cpp)
+target_link_libraries(test_bake PRIVATE assimp::assimp)  # an independent reader of the files written

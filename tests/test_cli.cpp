@@ -8,6 +8,9 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include <assimp/Importer.hpp>
+#include <assimp/scene.h>
+
 #include "surftex/mesh/io.h"
 #include "test_util.h"
 
@@ -82,7 +85,7 @@ TEST(Cli, HelpAndVersion) {
 
 TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
   test::TempDir d;
-  const std::string a = d.file("a.png"), b = d.file("b.png"), ply = d.file("a.ply"), glb = d.file("a.glb"), js = d.file("a.json");
+  const std::string a = d.file("a.png"), b = d.file("b.png"), ply = d.file("a.ply"), glb = d.file("a.surface.glb"), js = d.file("a.json");
   const std::string common = "synth --sample " + quote(kSample) + " --plane 24 --levels 3 --seed 5 --quiet";
   Outcome o = run(common + " --out " + quote(a) + " --out " + quote(ply) + " --out " + quote(glb) + " --stats " + quote(js), d);
   ASSERT_EQ(o.code, 0) << o.err;
@@ -131,6 +134,56 @@ TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {
   EXPECT_GT(fs::file_size(png), 10000u);
 }
 
+TEST(Cli, TexturedOutputsKeepTheInputMeshAndItsUvs) {
+  // A UV sphere with dyadic UVs (exact in float): the .obj and .glb outputs hold its own
+  // vertices, faces and UVs (read back with assimp), with the texture next to them.
+  test::TempDir d;
+  const test::UvSphere s = test::uv_sphere(16, 32, 0.0f, 1.0f, 0.0f, 1.0f);
+  const std::string in = test::write_uv_sphere_obj(d.file("in.obj"), s);
+  const std::string obj = d.file("t.obj"), glb = d.file("t.glb"), js = d.file("t.json");
+  const Outcome o = run("synth --sample " + quote(kSample) + " --mesh " + quote(in) +
+                            " --faces 3000 --levels 2 --texture-size 128 --quiet --out " + quote(obj) + " --out " +
+                            quote(glb) + " --stats " + quote(js),
+                        d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_TRUE(fs::exists(d.file("t.mtl")));
+  EXPECT_TRUE(fs::exists(d.file("t.png")));
+  const auto j = nlohmann::json::parse(test::read_file(js));
+  EXPECT_EQ(j["texture"]["size"], 128);
+  EXPECT_EQ(j["texture"]["uv_source"], "input");
+  EXPECT_EQ(j["texture"]["texels_overlapping"], 0);
+  Assimp::Importer ref;
+  const aiScene* a = ref.ReadFile(in, 0);
+  ASSERT_TRUE(a);
+  for (const std::string& out : {obj, glb}) {
+    Assimp::Importer imp;
+    const aiScene* b = imp.ReadFile(out, 0);
+    ASSERT_TRUE(b) << imp.GetErrorString();
+    ASSERT_EQ(b->mNumMeshes, 1u);
+    const aiMesh &ma = *a->mMeshes[0], &mb = *b->mMeshes[0];
+    ASSERT_EQ(mb.mNumFaces, ma.mNumFaces) << out;
+    ASSERT_TRUE(mb.HasTextureCoords(0)) << out;
+    for (unsigned f = 0; f < ma.mNumFaces; ++f)
+      for (int i = 0; i < 3; ++i) {
+        const unsigned va = ma.mFaces[f].mIndices[i], vb = mb.mFaces[f].mIndices[i];
+        EXPECT_EQ(mb.mTextureCoords[0][vb].x, ma.mTextureCoords[0][va].x) << out << " face " << f;
+        EXPECT_EQ(mb.mTextureCoords[0][vb].y, ma.mTextureCoords[0][va].y) << out << " face " << f;
+        EXPECT_NEAR(mb.mVertices[vb].x, ma.mVertices[va].x, 1e-6) << out;
+        EXPECT_NEAR(mb.mVertices[vb].y, ma.mVertices[va].y, 1e-6) << out;
+        EXPECT_NEAR(mb.mVertices[vb].z, ma.mVertices[va].z, 1e-6) << out;
+      }
+  }
+  // A mesh without UVs gets an atlas.
+  const Outcome o2 = run("synth --sample " + quote(kSample) + " --mesh " + quote(test::data_file("meshes/sphere.obj")) +
+                             " --faces 3000 --levels 2 --quiet --out " + quote(d.file("a.glb")) + " --stats " + quote(js),
+                         d);
+  ASSERT_EQ(o2.code, 0) << o2.err;
+  const auto j2 = nlohmann::json::parse(test::read_file(js));
+  EXPECT_EQ(j2["texture"]["uv_source"], "atlas");
+  EXPECT_EQ(j2["texture"]["size"], 256);  // the default for 3000 finest faces
+  EXPECT_GT(j2["texture"]["atlas"]["charts"].get<int>(), 1);
+}
+
 TEST(Cli, BadInputIsRefusedCleanly) {
   test::TempDir d;
   const std::string out = " --out " + quote(d.file("x.png"));
@@ -154,6 +207,15 @@ TEST(Cli, BadInputIsRefusedCleanly) {
   expect_refusal("synth --sample " + quote(kSample) + plane + " --method magic" + out, "magic");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --search psychic" + out, "psychic");
   expect_refusal("synth --sample " + quote(kSample) + plane + out + " --stats " + quote(d.file("s.txt")), "json");
+  const std::string sphere = " --mesh " + quote(test::data_file("meshes/sphere.obj")) + " --faces 500 --levels 2";
+  expect_refusal("synth --sample " + quote(kSample) + sphere + " --texture-size 1000 --out " + quote(d.file("x.glb")),
+                 "power of two");
+  expect_refusal("synth --sample " + quote(kSample) + sphere + " --texture-size 16384 --out " + quote(d.file("x.glb")),
+                 "16384");
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --out " + quote(d.file("x.glb")), "--mesh");
+  expect_refusal("synth --sample " + quote(kSample) + sphere + " --out " + quote(d.file("x.obj")) + " --out " +
+                     quote(d.file("x.png")),
+                 "x.png");
   expect_refusal("frobnicate", "frobnicate");
   expect_refusal("info /nonexistent/m.obj", "/nonexistent/m.obj");
 }

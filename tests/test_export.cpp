@@ -128,6 +128,9 @@ TEST(Ply, BunnyReadsBackExactly) {
                                              "property float x",
                                              "property float y",
                                              "property float z",
+                                             "property uchar red",
+                                             "property uchar green",
+                                             "property uchar blue",
                                              "element face 3674",
                                              "property list uchar int vertex_indices",
                                              "property uchar red",
@@ -136,9 +139,24 @@ TEST(Ply, BunnyReadsBackExactly) {
   EXPECT_EQ(lines, expected);
 
   std::size_t at = end + std::strlen("end_header\n");
-  ASSERT_EQ(bytes.size() - at, 12u * 1839 + 16u * 3674) << "body size";
-  for (const Vec3& p : mesh.positions) {
-    for (int k = 0; k < 3; ++k, at += 4) ASSERT_EQ(f32_at(bytes, at), static_cast<float>(p[k]));
+  ASSERT_EQ(bytes.size() - at, 15u * 1839 + 16u * 3674) << "body size";
+  // Vertex colours: the area-weighted mean of the faces' colours, computed here independently.
+  std::vector<std::array<double, 4>> acc(mesh.positions.size(), {0, 0, 0, 0});
+  for (Index f = 0; f < mesh.num_faces(); ++f) {
+    const Vec3 &a = mesh.positions[mesh.faces[f][0]], &b = mesh.positions[mesh.faces[f][1]],
+               &c = mesh.positions[mesh.faces[f][2]];
+    const double area = 0.5 * norm(cross(b - a, c - a));
+    for (const Index v : mesh.faces[f]) {
+      for (int k = 0; k < 3; ++k) acc[v][k] += area * colours[f][k];
+      acc[v][3] += area;
+    }
+  }
+  for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+    for (int k = 0; k < 3; ++k, at += 4) ASSERT_EQ(f32_at(bytes, at), static_cast<float>(mesh.positions[v][k]));
+    for (int k = 0; k < 3; ++k) {
+      const double want = acc[v][3] > 0 ? acc[v][k] / acc[v][3] : 0;
+      ASSERT_NEAR(static_cast<std::uint8_t>(bytes[at++]), want, 0.5 + 1e-9) << "vertex " << v;
+    }
   }
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
     ASSERT_EQ(static_cast<std::uint8_t>(bytes[at++]), 3);

@@ -9,8 +9,12 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <vector>
+
+#include <numbers>
 
 #include "surftex/mesh/trimesh.h"
+#include "surftex/mesh/uv.h"
 
 namespace surftex::test {
 
@@ -58,6 +62,63 @@ inline TriMesh icosahedron() {
              {11, 10, 2}, {10, 7, 6}, {7, 1, 8}, {3, 9, 4}, {3, 4, 2}, {3, 2, 6}, {3, 6, 8},
              {3, 8, 9}, {4, 9, 5}, {2, 4, 11}, {6, 2, 10}, {8, 6, 7}, {9, 8, 1}};
   return m;
+}
+
+/// A UV sphere (unit radius): `rings` latitude bands, `segs` longitude segments, one vertex per
+/// pole, the seam along the meridian of longitude 0 (x > 0, z = 0): its vertices are shared in
+/// 3-D but get u = u0 on one side and u = u0 + du on the other. v runs v0 (south) .. v0 + dv.
+struct UvSphere {
+  TriMesh mesh;
+  CornerUVs uvs;
+};
+inline UvSphere uv_sphere(int rings, int segs, float u0, float du, float v0, float dv) {
+  UvSphere s;
+  auto vid = [&](int i, int j) -> Index {  // ring i in 1..rings-1, segment j in 0..segs-1
+    return 1 + (i - 1) * segs + (j % segs);
+  };
+  s.mesh.positions.push_back({0, -1, 0});
+  for (int i = 1; i < rings; ++i) {
+    const double lat = -std::numbers::pi / 2 + std::numbers::pi * i / rings;
+    for (int j = 0; j < segs; ++j) {
+      const double lon = 2 * std::numbers::pi * j / segs;
+      s.mesh.positions.push_back({std::cos(lat) * std::cos(lon), std::sin(lat), -std::cos(lat) * std::sin(lon)});
+    }
+  }
+  s.mesh.positions.push_back({0, 1, 0});
+  const Index north = s.mesh.num_vertices() - 1;
+  auto uv = [&](int i, int j) -> UV { return {u0 + du * j / segs, v0 + dv * i / rings}; };
+  for (int j = 0; j < segs; ++j) {
+    for (int i = 0; i < rings; ++i) {
+      const Index a = i == 0 ? 0 : vid(i, j), b = i == 0 ? 0 : vid(i, j + 1);
+      const Index c = i + 1 == rings ? north : vid(i + 1, j), d = i + 1 == rings ? north : vid(i + 1, j + 1);
+      if (i > 0) {  // a b d (counter-clockwise from outside: longitude grows towards -z)
+        s.mesh.faces.push_back({a, b, d});
+        s.uvs.push_back({uv(i, j), uv(i, j + 1), uv(i + 1, j + 1)});
+      }
+      if (i + 1 < rings) {
+        s.mesh.faces.push_back({a, d, c});
+        s.uvs.push_back({uv(i, j), uv(i + 1, j + 1), uv(i + 1, j)});
+      }
+    }
+  }
+  return s;
+}
+
+/// Writes the UV sphere as an OBJ (dyadic UVs: u = j / 32, v = i / 16, exact in float and in
+/// 1 - v) through std::ofstream: the test's own writer, independent of the library's.
+inline std::string write_uv_sphere_obj(const std::string& path, const UvSphere& s) {
+  std::ofstream out(path);
+  out.precision(17);
+  for (const Vec3& p : s.mesh.positions) out << "v " << p.x << ' ' << p.y << ' ' << p.z << '\n';
+  out.precision(9);
+  for (const auto& f : s.uvs)
+    for (const UV& uv : f) out << "vt " << uv[0] << ' ' << uv[1] << '\n';
+  for (std::size_t f = 0; f < s.mesh.faces.size(); ++f) {
+    out << 'f';
+    for (int i = 0; i < 3; ++i) out << ' ' << s.mesh.faces[f][i] + 1 << '/' << 3 * f + i + 1;
+    out << '\n';
+  }
+  return path;
 }
 
 }  // namespace surftex::test

@@ -139,7 +139,14 @@ int main(int argc, char** argv) {
   synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->check(CLI::Range(1, 16))->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->check(CLI::Range(1.0, 1e6))->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
-  synth->add_option("--out", job.outputs, "output file(s): .ply, .glb, .png (repeatable)")->required();
+  synth->add_option("--out", job.outputs,
+                    "output file(s), repeatable: X.obj (+ X.mtl, X.png) or X.glb: your mesh with its UVs (or a new "
+                    "atlas) and the baked texture; X.ply: the synthesis surface, face + vertex colours; "
+                    "X.surface.glb: the synthesis surface, face colours; X.png: a render (or the --plane texture)")
+      ->required();
+  synth->add_option("--texture-size", job.texture_size,
+                    "texture width = height for .obj / .glb: a power of two up to 8192 (default: about one texel "
+                    "per finest face)");
   std::string stats;
   synth->add_option("--stats", stats, "write run statistics as JSON");
   synth->add_flag("--quiet,-q", quiet, "no progress or messages");

@@ -4,9 +4,12 @@
 
 #include <algorithm>
 #include <bit>
+#include <charconv>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <limits>
+#include <map>
 #include <ostream>
 
 #include "surftex/core/atomic_file.h"
@@ -76,6 +79,25 @@ FaceColours to_face_colours(const FaceSignal& signal) {
   return out;
 }
 
+FaceColours vertex_colours_from_faces(const TriMesh& mesh, const FaceColours& face_colours) {
+  if (face_colours.size() != mesh.faces.size())
+    throw InvalidArgument("vertex_colours_from_faces: one colour per face needed");
+  std::vector<std::array<double, 4>> acc(mesh.positions.size(), {0, 0, 0, 0});
+  for (Index f = 0; f < mesh.num_faces(); ++f) {
+    const double a = face_area(mesh, f);
+    for (const Index v : mesh.faces[f]) {
+      for (int c = 0; c < 3; ++c) acc[v][c] += a * face_colours[f][c];
+      acc[v][3] += a;
+    }
+  }
+  FaceColours out(mesh.positions.size(), {0, 0, 0});
+  for (std::size_t v = 0; v < acc.size(); ++v)
+    if (acc[v][3] > 0)
+      for (int c = 0; c < 3; ++c)
+        out[v][c] = static_cast<std::uint8_t>(std::clamp(acc[v][c] / acc[v][3] + 0.5, 0.0, 255.0));
+  return out;
+}
+
 // PLY by hand: assimp's PLY exporter (5.2, code/AssetLib/Ply/PlyExporter.cpp) writes colours
 // per vertex only, and no other packaged library in our dependency set writes face colours
 // (OpenMesh does, but would be a whole mesh library pulled in for 40 lines). The format is
@@ -86,15 +108,19 @@ void write_ply(const std::string& path, const TriMesh& mesh, const FaceColours& 
                       "\nelement vertex " +
                       std::to_string(mesh.positions.size()) +
                       "\nproperty float x\nproperty float y\nproperty float z\n"
+                      "property uchar red\nproperty uchar green\nproperty uchar blue\n"
                       "element face " +
                       std::to_string(mesh.faces.size()) +
                       "\nproperty list uchar int vertex_indices\n"
                       "property uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
-  bytes.reserve(bytes.size() + 12 * mesh.positions.size() + 16 * mesh.faces.size());
-  for (const Vec3& p : mesh.positions) {
+  bytes.reserve(bytes.size() + 15 * mesh.positions.size() + 16 * mesh.faces.size());
+  const FaceColours vertex_colours = vertex_colours_from_faces(mesh, face_colours);
+  for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+    const Vec3& p = mesh.positions[v];
     put_f32(bytes, static_cast<float>(p.x));
     put_f32(bytes, static_cast<float>(p.y));
     put_f32(bytes, static_cast<float>(p.z));
+    for (const std::uint8_t c : vertex_colours[v]) bytes.push_back(static_cast<char>(c));
   }
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
     bytes.push_back(3);
@@ -197,6 +223,218 @@ void write_glb(const std::string& path, const TriMesh& mesh, const FaceColours& 
   node.mesh = 0;
   model.nodes.push_back(node);
 
+  tinygltf::Scene scene;
+  scene.nodes.push_back(0);
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+
+  write_file_atomically(path, [&](std::ostream& out) {
+    tinygltf::TinyGLTF writer;
+    if (!writer.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/false, /*writeBinary=*/true)) {
+      throw IoError("cannot write '" + path + "': tinygltf failed to serialise the model");
+    }
+  });
+}
+
+namespace {
+
+void check_textured(const char* what, const TriMesh& mesh, const CornerUVs& uvs, const std::string& png) {
+  check_mesh(what, mesh, FaceColours(mesh.faces.size()));
+  if (mesh.faces.empty()) throw InvalidArgument(std::string(what) + ": the mesh has no faces");
+  if (uvs.size() != mesh.faces.size())
+    throw InvalidArgument(std::string(what) + ": " + std::to_string(uvs.size()) + " UV triples for " +
+                          std::to_string(mesh.faces.size()) + " faces");
+  for (const auto& f : uvs)
+    for (const UV& uv : f)
+      if (!std::isfinite(uv[0]) || !std::isfinite(uv[1]))
+        throw InvalidArgument(std::string(what) + ": a texture coordinate is NaN or infinite");
+  if (png.empty()) throw InvalidArgument(std::string(what) + ": no texture image");
+}
+
+template <typename T>
+void put_shortest(std::string& out, T v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest round-trip form
+  out.append(buf, r.ptr);
+}
+
+std::uint64_t uv_bits(const UV& uv) {
+  return (static_cast<std::uint64_t>(std::bit_cast<std::uint32_t>(uv[0])) << 32) | std::bit_cast<std::uint32_t>(uv[1]);
+}
+
+}  // namespace
+
+void write_textured_obj(const std::string& obj_path, const TriMesh& mesh, const CornerUVs& uvs,
+                        const std::string& png_bytes) {
+  check_textured("write_textured_obj", mesh, uvs, png_bytes);
+  namespace fs = std::filesystem;
+  const fs::path obj(obj_path);
+  const fs::path mtl = fs::path(obj).replace_extension(".mtl"), png = fs::path(obj).replace_extension(".png");
+  const std::string mtl_name = mtl.filename().string(), png_name = png.filename().string();
+
+  std::string text = "# surftex " SURFTEX_VERSION "\nmtllib " + mtl_name + "\n";
+  text.reserve(64 * mesh.positions.size() + 64 * mesh.faces.size());
+  for (const Vec3& p : mesh.positions) {
+    text += "v ";
+    put_shortest(text, p.x);
+    text += ' ';
+    put_shortest(text, p.y);
+    text += ' ';
+    put_shortest(text, p.z);
+    text += '\n';
+  }
+  std::map<std::uint64_t, std::uint32_t> vt_index;  // distinct UVs in order of first use
+  std::vector<std::array<std::uint32_t, 3>> face_vt(mesh.faces.size());
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      const auto [it, fresh] = vt_index.emplace(uv_bits(uvs[f][i]), static_cast<std::uint32_t>(vt_index.size()));
+      if (fresh) {
+        text += "vt ";
+        put_shortest(text, uvs[f][i][0]);
+        text += ' ';
+        put_shortest(text, uvs[f][i][1]);
+        text += '\n';
+      }
+      face_vt[f][i] = it->second;
+    }
+  text += "usemtl surftex\n";
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    text += 'f';
+    for (int i = 0; i < 3; ++i)
+      text += ' ' + std::to_string(mesh.faces[f][i] + 1) + '/' + std::to_string(face_vt[f][i] + 1);
+    text += '\n';
+  }
+  const std::string material = "# surftex " SURFTEX_VERSION
+                               "\nnewmtl surftex\nKa 1 1 1\nKd 1 1 1\nKs 0 0 0\nd 1\nillum 1\nmap_Kd " +
+                               png_name + "\n";
+  write_file_atomically(png.string(), png_bytes);
+  write_file_atomically(mtl.string(), material);
+  write_file_atomically(obj_path, text);
+}
+
+void write_textured_glb(const std::string& path, const TriMesh& mesh, const CornerUVs& uvs,
+                        const std::string& png_bytes) {
+  check_textured("write_textured_glb", mesh, uvs, png_bytes);
+  // Vertices: distinct (mesh vertex, UV) pairs in order of first use.
+  std::map<std::pair<Index, std::uint64_t>, std::uint32_t> index_of;
+  std::vector<std::pair<Index, UV>> verts;
+  std::vector<std::uint32_t> indices(3 * mesh.faces.size());
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+    for (int i = 0; i < 3; ++i) {
+      const auto key = std::make_pair(mesh.faces[f][i], uv_bits(uvs[f][i]));
+      const auto [it, fresh] = index_of.emplace(key, static_cast<std::uint32_t>(verts.size()));
+      if (fresh) verts.emplace_back(mesh.faces[f][i], uvs[f][i]);
+      indices[3 * f + i] = it->second;
+    }
+  // Smooth normals: the sum of the (area-weighted) face normals at each mesh vertex.
+  std::vector<Vec3> vn(mesh.positions.size());
+  for (Index f = 0; f < mesh.num_faces(); ++f) {
+    const auto& t = mesh.faces[f];
+    const Vec3 n = cross(mesh.positions[t[1]] - mesh.positions[t[0]], mesh.positions[t[2]] - mesh.positions[t[0]]);
+    for (const Index v : t) vn[v] += n;
+  }
+  const std::size_t nv = verts.size();
+  const std::size_t pos_bytes = 12 * nv, uv_bytes = 8 * nv, idx_bytes = 4 * indices.size();
+  const std::size_t png_padded = (png_bytes.size() + 3) / 4 * 4;
+  const double total = 2.0 * pos_bytes + uv_bytes + idx_bytes + png_padded + 8192.0;
+  if (total > static_cast<double>(UINT32_MAX))
+    throw InvalidArgument("write_textured_glb: the mesh and texture are too large for one GLB (4 GiB limit); write OBJ");
+
+  std::string bin;
+  bin.reserve(static_cast<std::size_t>(total));
+  std::array<double, 3> lo, hi;
+  lo.fill(std::numeric_limits<double>::infinity());
+  hi.fill(-std::numeric_limits<double>::infinity());
+  for (const auto& [v, uv] : verts) {
+    for (int k = 0; k < 3; ++k) {
+      const float pk = static_cast<float>(mesh.positions[v][k]);
+      put_f32(bin, pk);
+      lo[k] = std::min<double>(lo[k], pk);
+      hi[k] = std::max<double>(hi[k], pk);
+    }
+  }
+  for (const auto& [v, uv] : verts) {
+    Vec3 n = normalized(vn[v]);
+    if (n == Vec3{}) n = {0, 0, 1};  // glTF requires unit normals; a vertex of degenerate faces has none
+    for (int k = 0; k < 3; ++k) put_f32(bin, static_cast<float>(n[k]));
+  }
+  for (const auto& [v, uv] : verts) {
+    put_f32(bin, uv[0]);
+    put_f32(bin, 1.0f - uv[1]);  // glTF: (0, 0) is the image's top-left corner
+  }
+  for (const std::uint32_t i : indices) put_u32(bin, i);
+  bin += png_bytes;
+  bin.resize(bin.size() + (png_padded - png_bytes.size()), '\0');
+
+  tinygltf::Model model;
+  model.asset.version = "2.0";
+  model.asset.generator = "surftex " SURFTEX_VERSION;
+  tinygltf::Buffer buffer;
+  buffer.data.assign(bin.begin(), bin.end());
+  model.buffers.push_back(std::move(buffer));
+  const std::size_t offsets[5] = {0, pos_bytes, 2 * pos_bytes, 2 * pos_bytes + uv_bytes, 2 * pos_bytes + uv_bytes + idx_bytes};
+  const std::size_t lengths[5] = {pos_bytes, pos_bytes, uv_bytes, idx_bytes, png_bytes.size()};
+  for (int b = 0; b < 5; ++b) {
+    tinygltf::BufferView view;
+    view.buffer = 0;
+    view.byteOffset = offsets[b];
+    view.byteLength = lengths[b];
+    if (b < 3) view.target = TINYGLTF_TARGET_ARRAY_BUFFER;
+    if (b == 3) view.target = TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER;
+    model.bufferViews.push_back(view);
+  }
+  tinygltf::Primitive primitive;
+  const char* names[3] = {"POSITION", "NORMAL", "TEXCOORD_0"};
+  for (int a = 0; a < 4; ++a) {
+    tinygltf::Accessor acc;
+    acc.bufferView = a;
+    acc.byteOffset = 0;
+    acc.componentType = a < 3 ? TINYGLTF_COMPONENT_TYPE_FLOAT : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    acc.count = a < 3 ? nv : indices.size();
+    acc.type = a < 2 ? TINYGLTF_TYPE_VEC3 : (a == 2 ? TINYGLTF_TYPE_VEC2 : TINYGLTF_TYPE_SCALAR);
+    if (a == 0) {
+      acc.minValues.assign(lo.begin(), lo.end());
+      acc.maxValues.assign(hi.begin(), hi.end());
+    }
+    model.accessors.push_back(acc);
+    if (a < 3) primitive.attributes[names[a]] = a;
+  }
+  primitive.indices = 3;
+  primitive.material = 0;
+  primitive.mode = TINYGLTF_MODE_TRIANGLES;
+
+  tinygltf::Image image;
+  image.name = "surftex";
+  image.mimeType = "image/png";
+  image.bufferView = 4;
+  model.images.push_back(image);
+  tinygltf::Sampler sampler;
+  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR;
+  sampler.wrapS = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  model.samplers.push_back(sampler);
+  tinygltf::Texture texture;
+  texture.sampler = 0;
+  texture.source = 0;
+  model.textures.push_back(texture);
+
+  tinygltf::Material material;
+  material.name = "surftex";
+  material.pbrMetallicRoughness.baseColorTexture.index = 0;
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  material.pbrMetallicRoughness.roughnessFactor = 0.8;
+  material.doubleSided = has_boundary(mesh);
+  model.materials.push_back(material);
+
+  tinygltf::Mesh gmesh;
+  gmesh.name = "surftex";
+  gmesh.primitives.push_back(primitive);
+  model.meshes.push_back(gmesh);
+  tinygltf::Node node;
+  node.name = "surftex";
+  node.mesh = 0;
+  model.nodes.push_back(node);
   tinygltf::Scene scene;
   scene.nodes.push_back(0);
   model.scenes.push_back(scene);

@@ -201,6 +201,7 @@ void read_with_assimp(const std::string& path, const std::string& ext, const std
       soup.positions.emplace_back(p.x, p.y, p.z);
     }
     const bool mirrored = m.Determinant() < 0;  // a mirroring transform reverses orientation
+    const aiVector3D* uv = mesh->HasTextureCoords(0) ? mesh->mTextureCoords[0] : nullptr;
     for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
       const aiFace& face = mesh->mFaces[f];
       if (face.mNumIndices < 3 || !face.mIndices) {
@@ -215,6 +216,14 @@ void read_with_assimp(const std::string& path, const std::string& ext, const std
                                static_cast<Index>(base + face.mIndices[k + 1])};
         if (mirrored) std::swap(t[1], t[2]);
         soup.triangles.push_back(t);
+        if (uv) {
+          std::array<UV, 3> c;
+          for (int i = 0; i < 3; ++i) {
+            const aiVector3D& w = uv[t[i] - base];
+            c[i] = {w.x, w.y};
+          }
+          soup.corner_uvs.push_back(c);
+        }
       }
     }
   };
@@ -292,6 +301,12 @@ MeshData read_mesh_file(const std::string& path, MeshReadReport* report) {
   data.mesh.positions = std::move(soup.positions);
   data.mesh.faces = std::move(soup.triangles);
   data.face_colours = std::move(soup.colours);
+  // (A mesh without UVs among meshes with them leaves fewer UV triples than triangles.)
+  if (soup.corner_uvs.size() == data.mesh.faces.size()) {
+    data.corner_uvs = std::move(soup.corner_uvs);
+  } else if (!soup.corner_uvs.empty()) {
+    r.warnings.push_back("ignored the texture coordinates: only some of the file's meshes have them");
+  }
   r.raw_vertices = checked_index(path, data.mesh.positions.size(), "vertices");
   r.raw_faces = checked_index(path, data.mesh.faces.size(), "faces");
   r.welded_vertices = weld_duplicate_vertices(data.mesh);
@@ -303,7 +318,9 @@ MeshData load_mesh_data(const std::string& path, const MeshReadOptions& options,
   MeshReadReport& r = report ? *report : local;
   MeshData data = read_mesh_file(path, &r);
   try {
+    const TriMesh raw = data.corner_uvs.empty() ? TriMesh{} : data.mesh;  // for carry_corner_uvs
     repair_mesh(data.mesh, &data.face_colours, options, &r);
+    if (!data.corner_uvs.empty()) data.corner_uvs = carry_corner_uvs(raw, data.corner_uvs, data.mesh);
     Connectivity check(data.mesh);  // the contract of the result; throws if repair missed a case
   } catch (const TopologyError& e) {
     throw TopologyError("mesh file '" + path + "': " + e.what());

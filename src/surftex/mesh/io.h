@@ -9,6 +9,7 @@
 
 #include "surftex/core/types.h"
 #include "surftex/mesh/trimesh.h"
+#include "surftex/mesh/uv.h"
 
 namespace surftex {
 
@@ -37,6 +38,10 @@ struct MeshReadOptions {
 struct MeshData {
   TriMesh mesh;
   std::vector<std::array<std::uint8_t, 3>> face_colours;  ///< empty when the file has none
+  /// Texture coordinates per face corner (OBJ vt, glTF TEXCOORD_0 through assimp, which turns
+  /// glTF's v down into v up: mesh/uv.h), exactly as assimp read them; empty when the file has
+  /// none. load_mesh_data carries them through the repair (mesh/uv.h carry_corner_uvs).
+  CornerUVs corner_uvs;
 };
 
 /// Reads a mesh file, format by extension (and content where the extension is ambiguous),

@@ -12,6 +12,7 @@
 #include "surftex/core/error.h"
 #include "surftex/core/types.h"
 #include "surftex/mesh/trimesh.h"
+#include "surftex/mesh/uv.h"
 
 namespace surftex::io_detail {
 
@@ -45,6 +46,7 @@ struct Soup {
   std::vector<Vec3> positions;
   std::vector<std::array<Index, 3>> triangles;
   std::vector<Colour> colours;  // per triangle, or empty
+  CornerUVs corner_uvs;         // per triangle (assimp's mTextureCoords[0]), or empty
   std::size_t skipped = 0;      // points, lines, polygons with fewer than 3 vertices
 };
 

@@ -11,3 +11,4 @@ list(APPEND SURFTEX_SOURCES src/surftex/mesh/mesh_stats.cpp)
 list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/remesh.cpp src/surftex/mesh/io_soup.cpp)
 # io.cpp: assimp for the other formats, and the checks; repair.cpp is plain C++.
 list(APPEND SURFTEX_SOURCES src/surftex/mesh/io.cpp src/surftex/mesh/repair.cpp)
+list(APPEND SURFTEX_SOURCES src/surftex/mesh/uv.cpp)

@@ -11,6 +11,8 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "surftex/bake/atlas.h"
+#include "surftex/bake/bake.h"
 #include "surftex/core/atomic_file.h"
 #include "surftex/core/error.h"
 #include "surftex/eval/metrics.h"
@@ -43,6 +45,15 @@ void check_writable(const std::string& path) {
   if (fs::is_directory(path, ec)) throw IoError("cannot write '" + path + "': it is a directory");
 }
 
+/// The kind of an output by its name: ".surface.glb" before ".glb".
+std::string output_kind(const std::string& path) {
+  std::string name = std::filesystem::path(path).filename().string();
+  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string suffix = ".surface.glb";
+  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) return suffix;
+  return extension_of(path);
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -69,11 +80,22 @@ void validate(const SynthJob& job) {
     throw InvalidArgument("--passes must be between 1 and 16 (got " + std::to_string(job.synthesis.passes) + ")");
   if (!(job.synthesis.penalty_base >= 1.0) || !std::isfinite(job.synthesis.penalty_base))
     throw InvalidArgument("--penalty must be a number >= 1 (1 turns the count penalty off)");
-  if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.ply, .glb or .png)");
+  if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.obj, .glb, .ply, .surface.glb or .png)");
+  if (job.texture_size != 0) check_texture_size(job.texture_size);
   for (const std::string& o : job.outputs) {
-    const std::string e = extension_of(o);
-    if (e != ".ply" && e != ".glb" && e != ".png")
-      throw InvalidArgument("unknown output type '" + o + "': use a .ply, .glb or .png file name");
+    const std::string e = output_kind(o);
+    if (e != ".ply" && e != ".glb" && e != ".png" && e != ".obj" && e != ".surface.glb")
+      throw InvalidArgument("unknown output type '" + o + "': use a .obj, .glb, .ply, .surface.glb or .png file name");
+    if ((e == ".obj" || e == ".glb") && !job.mesh)
+      throw InvalidArgument("'" + o + "': a textured " + e.substr(1) +
+                            " needs --mesh (a plane's texture is its .png; X.surface.glb holds the plane's faces)");
+    if (e == ".obj") {
+      const std::string stem = std::filesystem::path(o).replace_extension("").string();
+      for (const std::string& other : job.outputs)
+        if (std::filesystem::path(other).replace_extension("").string() == stem &&
+            (extension_of(other) == ".png" || extension_of(other) == ".mtl"))
+          throw InvalidArgument("'" + other + "' is the texture (or material) of '" + o + "': name the other output differently");
+    }
     check_writable(o);
   }
   if (job.stats) {
@@ -104,9 +126,12 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   const Image sample = prepare_sample(raw, K, sample_warnings);
   for (const auto& w : sample_warnings) warn(w);
   TriMesh surface;
+  CornerUVs surface_uvs;  // the input's own UVs, per corner (empty: none)
   if (job.mesh) {
     MeshReadReport mr;
-    surface = load_mesh(*job.mesh, MeshReadOptions{}, &mr);
+    MeshData md = load_mesh_data(*job.mesh, MeshReadOptions{}, &mr);
+    surface = std::move(md.mesh);
+    surface_uvs = std::move(md.corner_uvs);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
   }
   rep.seconds_load = seconds_since(t0);
@@ -182,12 +207,65 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   t0 = std::chrono::steady_clock::now();
   const TriMesh& fine = target.finest().mesh;
   const FaceColours colours = to_face_colours(R.G.back());
+  // The texture of the input mesh, baked once for every .obj / .glb output.
+  std::string texture_png;
+  if (std::any_of(job.outputs.begin(), job.outputs.end(), [](const std::string& o) {
+        const std::string k = output_kind(o);
+        return k == ".obj" || k == ".glb";
+      })) {
+    const int n = job.texture_size != 0 ? job.texture_size : default_texture_size(fine.num_faces());
+    rep.texture_size = n;
+    if (surface_uvs.empty()) {
+      const auto ta = std::chrono::steady_clock::now();
+      AtlasOptions ao;
+      ao.texture_size = n;
+      AtlasReport ar;
+      surface_uvs = make_atlas(surface, ao, &ar);
+      rep.uv_source = "atlas";
+      rep.atlas_charts = ar.charts;
+      rep.atlas_coverage = ar.coverage;
+      rep.atlas_l2_stretch = ar.l2_stretch;
+      rep.seconds_atlas = seconds_since(ta);
+    } else {
+      rep.uv_source = "input";
+      Index outside = 0;
+      for (const auto& f : surface_uvs)
+        for (const UV& uv : f)
+          if (!(uv[0] >= 0 && uv[0] <= 1 && uv[1] >= 0 && uv[1] <= 1)) {
+            ++outside;
+            break;
+          }
+      if (outside > 0)
+        warn(std::to_string(outside) + " faces have UVs outside the unit square; their parts outside get no texels");
+    }
+    BakeOptions bo;
+    bo.size = n;
+    BakeReport br;
+    const TextureImage tex = bake_texture(surface, surface_uvs, fine, R.G.back(), bo, &br);
+    rep.texels_covered = br.covered_texels;
+    rep.texels_overlapping = br.overlapping_texels;
+    rep.seconds_bake = br.seconds;
+    if (br.overlapping_texels > 0)
+      warn(std::to_string(br.overlapping_texels) +
+           " texels lie in two or more UV triangles (overlapping or mirrored islands): each takes the surface point "
+           "of its lowest-numbered face, so the other faces there show that point's colour");
+    if (br.degenerate_uv_faces > 0)
+      warn(std::to_string(br.degenerate_uv_faces) + " faces have a zero-area UV triangle and get no texels of their own");
+    texture_png = encode_png(tex);
+  }
   for (const std::string& out : job.outputs) {
-    const std::string e = extension_of(out);
+    const std::string e = output_kind(out);
     if (e == ".ply") {
       write_ply(out, fine, colours);
-    } else if (e == ".glb") {
+    } else if (e == ".surface.glb") {
       write_glb(out, fine, colours);
+    } else if (e == ".glb") {
+      write_textured_glb(out, surface, surface_uvs, texture_png);
+    } else if (e == ".obj") {
+      write_textured_obj(out, surface, surface_uvs, texture_png);
+      const std::filesystem::path p(out);
+      rep.written.push_back(std::filesystem::path(p).replace_extension(".mtl").string());
+      rep.written.push_back(std::filesystem::path(p).replace_extension(".png").string());
     } else if (job.mesh) {
       save_png(render_preview(fine, colours), out);
     } else {
@@ -230,6 +308,18 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // One per face and pass, plus the speculative results searched again (docs/search.md).
   j["searches_per_level"] = nlohmann::ordered_json::array();
   for (int k = 0; k < K; ++k) j["searches_per_level"].push_back(R.levels[k].searches);
+  if (rep.texture_size > 0) {
+    nlohmann::ordered_json t;
+    t["size"] = rep.texture_size;
+    t["uv_source"] = rep.uv_source;
+    if (rep.uv_source == "atlas")
+      t["atlas"] = {{"charts", rep.atlas_charts}, {"coverage", rep.atlas_coverage}, {"l2_stretch", rep.atlas_l2_stretch},
+                    {"seconds", rep.seconds_atlas}};
+    t["texels_covered"] = rep.texels_covered;
+    t["texels_overlapping"] = rep.texels_overlapping;
+    t["seconds_bake"] = rep.seconds_bake;
+    j["texture"] = t;
+  }
   j["warnings"] = rep.warnings;
   rep.stats_json = j.dump(2) + "\n";
   if (job.stats) {

@@ -22,7 +22,17 @@ struct SynthJob {
   int levels = 4;
   std::vector<int> neighbourhood_sizes;  ///< empty: 12 at level 0, 36 above
   SynthesisOptions synthesis;
-  std::vector<std::string> outputs;   ///< .ply, .glb, .png
+  /// What each output holds, by its name:
+  ///   X.ply          the synthesis surface (finest level), face colours + vertex colours;
+  ///   X.surface.glb  the synthesis surface as GLB, one colour per face (unwelded);
+  ///   X.glb          the input mesh (after welding and repair only) with its UVs, or a new
+  ///                  atlas when it has none, and the baked texture embedded (--mesh only);
+  ///   X.obj          the same as X.obj + X.mtl + X.png (--mesh only);
+  ///   X.png          a preview render (--mesh), or the planar texture (--plane).
+  std::vector<std::string> outputs;
+  /// Texture width = height for .obj / .glb outputs: a power of two in [16, 8192]; 0: about
+  /// one texel per finest face (bake/bake.h default_texture_size).
+  int texture_size = 0;
   std::optional<std::string> stats;   ///< .json
   /// Receives one line per warning (sample resized, levels lowered, mesh repaired, ...).
   std::function<void(const std::string&)> warn;
@@ -40,6 +50,14 @@ struct SynthJobReport {
   double seconds_load = 0, seconds_remesh = 0, seconds_analysis = 0, seconds_synthesis = 0,
          seconds_write = 0, seconds_total = 0;
   double histogram_w1 = 0;  ///< 0-255 units (see eval/metrics.h)
+  /// Texture outputs (.obj / .glb): the size, where the UVs came from ("input" or "atlas"),
+  /// the atlas's charts, coverage and L2 stretch, the bake's figures.
+  int texture_size = 0;
+  std::string uv_source;
+  std::int64_t atlas_charts = 0;
+  double atlas_coverage = 0, atlas_l2_stretch = 0;
+  std::int64_t texels_covered = 0, texels_overlapping = 0;
+  double seconds_atlas = 0, seconds_bake = 0;
   std::vector<std::string> warnings;
   std::vector<std::string> written;
   std::string stats_json;   ///< the --stats document

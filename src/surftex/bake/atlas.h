@@ -1,0 +1,59 @@
+// A texture atlas for a mesh without UVs: charts, each flattened, packed into one square.
+//
+//  1. Charts by normal-cone region growing: from the lowest-numbered free face, faces join
+//     across edges (breadth first) while their normal stays within max_normal_angle_deg of the
+//     chart's area-weighted mean normal, and only where the chart stays a topological disk (a
+//     face joins along one edge with a new third vertex, or along two edges), which is what
+//     the flattening needs. A nearly flat chart flattens with little stretch.
+//  2. Each chart is flattened with CGAL's LSCM (Levy et al., "Least squares conformal maps
+//     for automatic texture atlas generation", SIGGRAPH 2002; CGAL Surface_mesh_
+//     parameterization), falling back to the orthographic projection on its mean-normal
+//     plane when LSCM fails or folds a triangle, and scaled so that its 2-D area equals its
+//     3-D area: every chart gets the same texel density.
+//  3. Each chart is turned to its smallest bounding box (5-degree steps) and the boxes, padded
+//     so that two charts' conservative footprints stay gutter_texels apart, are shelf-packed
+//     (tallest first) at the largest common scale that fits the square.
+//
+// The quality measure is Sander et al.'s L2 stretch ("Texture mapping progressive meshes",
+// SIGGRAPH 2001, section 3), normalised so that 1 is an isometry up to one global scale.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "surftex/mesh/trimesh.h"
+#include "surftex/mesh/uv.h"
+
+namespace surftex {
+
+struct AtlasOptions {
+  int texture_size = 1024;           ///< the texture the atlas is made for (gutters are in its texels)
+  int gutter_texels = 2;             ///< empty texels at least between two charts' footprints
+  double max_normal_angle_deg = 40;  ///< the normal cone of a chart (half angle)
+};
+
+struct AtlasReport {
+  Index charts = 0;
+  Index projected_charts = 0;   ///< flattened by projection (LSCM failed or folded)
+  double coverage = 0;          ///< the charts' UV area / the unit square
+  double l2_stretch = 0;        ///< l2_stretch() of the result
+  double density_min = 0, density_max = 0;  ///< per chart sqrt(UV area / 3-D area), / their mean
+  double seconds = 0;
+};
+
+/// Charts of `mesh` (step 1): a chart id per face, ids 0..count-1 in order of their first face.
+std::vector<Index> segment_charts(const TriMesh& mesh, double max_normal_angle_deg, Index* count);
+
+/// Makes the atlas (steps 1-3). The mesh must be manifold (Connectivity).
+/// \throw InvalidArgument an empty mesh, texture_size < 16, gutter_texels < 0, an angle
+///        outside (0, 90); TopologyError a non-manifold mesh.
+CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options = {}, AtlasReport* report = nullptr,
+                     std::vector<Index>* chart_of_face = nullptr);
+
+/// Sander et al. 2001 L2 stretch of the whole layout, normalised: sqrt(sum_T A(T) L2(T)^2 /
+/// sum_T A(T)) * sqrt(sum_T A'(T) / sum_T A(T)), A the 3-D and A' the UV areas, L2(T) =
+/// sqrt((a + c) / 2) with a, c the squared lengths of the 3-D derivatives along u and v.
+/// Faces with a zero-area UV triangle are left out. \throw InvalidArgument sizes differ.
+double l2_stretch(const TriMesh& mesh, const CornerUVs& uvs);
+
+}  // namespace surftex

@@ -1,0 +1,82 @@
+// Baking a surface signal into a texture map of a mesh's UV layout.
+//
+// The signal lives on the synthesis surface (the finest level of the face hierarchy, one
+// colour per face); the texture belongs to another mesh, the user's, with its own UVs. Each
+// texel of the layout is one point of the user's surface (barycentric in its UV triangle); it
+// takes the signal at the closest point of the synthesis surface (AABB tree,
+// bake/closest_point.h), interpolated smoothly across the synthesis faces: each synthesis
+// vertex carries the area-weighted mean of its faces' colours, and a point the barycentric
+// blend of its face's three vertex colours (so nothing is faceted under magnification).
+//
+// Rasterisation is conservative: a texel whose square touches a UV triangle belongs to it even
+// when its centre lies outside (its surface point is then the triangle's closest point to the
+// centre), so texels along UV edges are covered from both sides of a seam, each with its own
+// 3-D point, and a seam's two sides show the same colours. Where two triangles claim a texel,
+// the one containing its centre wins (nearest first, then the lower face index): with
+// overlapping or mirrored-onto-each-other islands one surface point wins and the overlap is
+// counted (BakeReport::overlapping_texels; the job warns).
+//
+// Texels no triangle touches are filled by dilation (gutter_texels rings, each texel the mean
+// of its already-filled 8-neighbours), so that mipmapping and bilinear filtering never pull
+// the background into a seam; anything left takes the mean colour of the covered texels.
+//
+// Deterministic: the same inputs give the same bytes on any number of threads (a texel's
+// owner is a minimum over triangles; closest-point hints run along rows only).
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "surftex/core/types.h"
+#include "surftex/mesh/trimesh.h"
+#include "surftex/mesh/uv.h"
+
+namespace surftex {
+
+/// An 8-bit RGB texture, row 0 at the top (v = 1), as PNG stores it.
+struct TextureImage {
+  int width = 0, height = 0;
+  std::vector<std::array<std::uint8_t, 3>> texels;  ///< row-major, width * height
+};
+
+struct BakeOptions {
+  int size = 1024;         ///< texture width = height, a power of two in [16, kMaxTextureSize]
+  int gutter_texels = 16;  ///< dilation rings around the covered texels
+};
+
+struct BakeReport {
+  std::int64_t covered_texels = 0;      ///< texels of some UV triangle (conservative)
+  std::int64_t overlapping_texels = 0;  ///< texel centres strictly inside two or more triangles
+  Index degenerate_uv_faces = 0;        ///< faces with a zero-area UV triangle (not baked)
+  double max_distance = 0;              ///< largest surface-to-synthesis-surface distance
+  double seconds = 0;
+};
+
+inline constexpr int kMaxTextureSize = 8192;
+
+/// Throws InvalidArgument (one line) unless size is a power of two in [16, kMaxTextureSize].
+void check_texture_size(int size);
+
+/// About one texel per finest face: the smallest power of two N with N * N >= faces, within
+/// [256, kMaxTextureSize].
+int default_texture_size(std::int64_t finest_faces);
+
+/// Per-vertex colours: the area-weighted mean of the colours of the faces around each vertex
+/// (an isolated vertex gets 0).
+/// \throw InvalidArgument colours.size() != mesh.num_faces().
+std::vector<RGB> vertex_colours_from_faces(const TriMesh& mesh, const FaceSignal& colours);
+
+/// Bakes `colours` (one per face of `surface`, channels in [0, 1]) into the UV layout
+/// `uvs` of `mesh`. Colours are quantised like to_face_colours (clamp, v * 255 + 0.5).
+/// \throw InvalidArgument uvs.size() != mesh.num_faces(), colours.size() !=
+///        surface.num_faces(), an empty mesh or surface, a non-finite UV, or a bad size.
+TextureImage bake_texture(const TriMesh& mesh, const CornerUVs& uvs, const TriMesh& surface,
+                          const FaceSignal& colours, const BakeOptions& options = {},
+                          BakeReport* report = nullptr);
+
+/// The texture as PNG file bytes (stb_image_write, 8-bit RGB).
+std::string encode_png(const TextureImage& image);
+
+}  // namespace surftex
