@@ -17,7 +17,13 @@ PACKAGES=(
   libgtest-dev libbenchmark-dev
   clang libclang-rt-14-dev  # libFuzzer target for the readers (optional build)
   libomp-dev           # OpenMP for clang: scripts/fuzz.sh configures the project with clang++
+  chromium             # make test: the viewer page's screenshot (headless); tests skip without it
 )
+
+# Node and npm (make test: the Khronos glTF validator; make demo: the three.js viewer page,
+# tools/web): Debian's nodejs + npm unless a node with npm is already installed (NodeSource's
+# nodejs bundles npm and conflicts with Debian's npm package).
+if ! command -v npm >/dev/null 2>&1; then PACKAGES+=(nodejs npm); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -26,7 +32,19 @@ for p in "${PACKAGES[@]}"; do
   fi
 done
 
+# npm packages of tools/web (package-lock.json pins them) into the ignored tools/web/node_modules.
+install_web() {
+  local web
+  web="$(cd "$(dirname "$0")/.." && pwd)/tools/web"
+  if command -v npm >/dev/null 2>&1 && [ ! -f "$web/node_modules/.package-lock.json" ]; then
+    echo "install-deps: npm ci in tools/web (gltf-validator, three)" >&2
+    (cd "$web" && npm ci --no-audit --no-fund --loglevel=error >/dev/null) ||
+      echo "install-deps: warning: npm ci failed (offline?); the glTF validator and viewer tests will be skipped" >&2
+  fi
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
+  install_web
   exit 0
 fi
 
@@ -36,4 +54,5 @@ if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+install_web
 echo "install-deps: done" >&2

@@ -9,7 +9,7 @@ function(surftex_test name)
   target_compile_definitions(${name} PRIVATE
     SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data"
     SURFTEX_CLI="$<TARGET_FILE:surftex_cli>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endfunction()
 
 surftex_test(test_hierarchy test_hierarchy.cpp)
@@ -44,3 +44,6 @@ surftex_test(test_search test_search.cpp)
 surftex_test(test_coherence test_coherence.cpp)
 surftex_test(test_bake test_bake.cpp)
 target_link_libraries(test_bake PRIVATE assimp::assimp)  # an independent reader of the files written
+# node (glTF validator) and headless Chromium (viewer page): skipped, with the reason, without them.
+surftex_test(test_web test_web.cpp)
+add_dependencies(test_web surftex_cli)
