@@ -3,3 +3,7 @@ find_package(benchmark REQUIRED)
 add_executable(bench_synthesis bench_synthesis.cpp)
 target_link_libraries(bench_synthesis PRIVATE surftex benchmark::benchmark nlohmann_json::nlohmann_json)
 target_compile_definitions(bench_synthesis PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
+# The texture figures of issue 20 (bake time at 1M faces into 4096^2, textured vs per-face GLB size).
+add_executable(bench_bake bench_bake.cpp)
+target_link_libraries(bench_bake PRIVATE surftex)
+target_compile_definitions(bench_bake PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")

@@ -348,6 +348,10 @@ TEST(TexturedOutputs, UvsAndGeometryAreKeptExactly) {
     ++v;
   }
   EXPECT_EQ(v, md.mesh.positions.size());
+  // The project's own reader gets the same corner UVs back from the GLB (glTF TEXCOORD_0).
+  const MeshData again = load_mesh_data(d.file("out.glb"));
+  ASSERT_EQ(again.mesh.num_faces(), md.mesh.num_faces());
+  EXPECT_EQ(again.corner_uvs, md.corner_uvs);
   // The GLB embeds the same PNG.
   EXPECT_NE(test::read_file(d.file("out.glb")).find(png.substr(0, 64)), std::string::npos);
 }

@@ -17,7 +17,7 @@ using CpKernel = CGAL::Simple_cartesian<double>;
 using CpTriangle = CpKernel::Triangle_3;
 using CpPoint = CpKernel::Point_3;
 using CpIterator = std::vector<CpTriangle>::const_iterator;
-using CpPrimitive = CGAL::AABB_triangle_primitive<CpKernel, CpIterator>;
+using CpPrimitive = CGAL::AABB_triangle_primitive<CpKernel, CpIterator, CGAL::Tag_true>;  // triangles cached in the tree
 using CpTree = CGAL::AABB_tree<CGAL::AABB_traits<CpKernel, CpPrimitive>>;
 CpPoint cp_point(const Vec3& v) { return {v.x, v.y, v.z}; }
 }  // namespace
