@@ -94,7 +94,7 @@ TEST(Web, ViewerPageShowsTheModelWithTheSamplesColours) {
   const std::string sample = test::data_file("textures/walnut_burl.png");
   std::string out;
   ASSERT_EQ(run(std::string(SURFTEX_CLI) + " synth --quiet --sample " + quote(sample) + " --mesh " +
-                    quote(test::data_file("meshes/bunny.obj")) + " --faces 6000 --levels 3 --texture-size 512 --out " +
+                    quote(test::data_file("meshes/bunny.obj")) + " --faces 6000 --levels 3 --texture-size 1024 --out " +
                     quote(d.file("bunny.glb")),
                 &out, d),
             0)
@@ -103,26 +103,29 @@ TEST(Web, ViewerPageShowsTheModelWithTheSamplesColours) {
                 &out, d),
             0)
       << out;
+  // The screenshot: the page's first frame as the canvas drew it, fetched by
+  // tools/web/snapshot.mjs over Chromium's DevTools pipe once the page says it is ready
+  // (Chromium's own --screenshot with a virtual-time budget sometimes fired before the texture
+  // was decoded, giving an empty grey picture of a page that did draw its model).
   const std::string shot = d.file("shot.png");
-  run("timeout 120 " + browser +
-          " --headless=new --no-sandbox --disable-gpu --use-angle=swiftshader --enable-unsafe-swiftshader"
-          " --user-data-dir=" + quote(d.file("profile")) +
-          " --window-size=480,480 --virtual-time-budget=30000 --screenshot=" + quote(shot) + " " +
-          quote("file://" + d.file("index.html")),
-      &out, d);
+  const int code = run("node " + quote(kWeb + "/snapshot.mjs") + " " + browser + " " + quote(d.file("index.html")) + " " +
+                           quote(shot) + " 300",
+                       &out, d);
+  ASSERT_EQ(code, 0) << out;
   ASSERT_TRUE(fs::exists(shot)) << out;
   const Image img = load_image(shot);
-  ASSERT_EQ(img.width, 480);
-  // The model: pixels away from the #d9d9d9 background (and above the caption line).
-  const RGB bg = img.at(5, 5);
+  ASSERT_GE(img.width, 200);
+  ASSERT_GE(img.height, 200);
+  // The model: pixels away from the #d9d9d9 background.
+  const RGB bg = img.at(2, 2);
   double n = 0, r = 0, g = 0, b = 0;
-  for (int y = 0; y < img.height - 30; ++y)
+  for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {
       const RGB& p = img.at(x, y);
       if (std::fabs(p[0] - bg[0]) + std::fabs(p[1] - bg[1]) + std::fabs(p[2] - bg[2]) < 0.08) continue;
       ++n, r += p[0], g += p[1], b += p[2];
     }
-  const double covered = n / (img.width * (img.height - 30.0));
+  const double covered = n / (static_cast<double>(img.width) * img.height);
   EXPECT_GT(covered, 0.1) << "the model covers too little of the screenshot";
   ASSERT_GT(n, 0);
   // Its colours: the chromaticity of the rendered model against the sample's (lighting

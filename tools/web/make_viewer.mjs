@@ -4,7 +4,8 @@
 // controls, and needs no network and no web server: three.js's ES modules and the GLB are
 // embedded (base64) and loaded from blob: URLs, because browsers refuse to load module scripts
 // or fetch files from a file:// page. When the first frame is drawn the page sets
-// document.title to "ready" (the screenshot test waits for it).
+// document.title to "ready"; with ?snapshot it also writes that frame, as a PNG data URL, into
+// <pre id="snapshot"> (tests/test_web.cpp reads it with headless Chromium's --dump-dom).
 import { readFileSync, writeFileSync, renameSync } from 'node:fs';
 import { dirname, join, basename } from 'node:path';
 import { fileURLToPath } from 'node:url';
@@ -60,6 +61,14 @@ new GLTFLoader().parse(bytes.buffer, '', (gltf) => {
   controls.update();
   const frame = () => { controls.update(); renderer.render(scene, camera); requestAnimationFrame(frame); };
   renderer.render(scene, camera);
+  // What was drawn, for tests: ?snapshot puts the canvas's pixels (PNG) into the page, which
+  // headless Chromium's --dump-dom hands back, whatever its compositor shows at that moment.
+  if (new URLSearchParams(location.search).has('snapshot')) {
+    const pre = document.createElement('pre');
+    pre.id = 'snapshot';
+    pre.textContent = renderer.domElement.toDataURL('image/png');
+    document.body.appendChild(pre);
+  }
   document.title = 'ready';
   requestAnimationFrame(frame);
 }, (err) => { document.title = 'error: ' + err; });
