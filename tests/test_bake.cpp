@@ -187,6 +187,23 @@ TEST(Bake, BadSizesAreRefused) {
   EXPECT_THROW(bake_texture(tri, CornerUVs(2), tri, FaceSignal(8)), InvalidArgument);
 }
 
+TEST(Bake, HugeOrNonFiniteUvsAreSafe) {
+  // UVs from an untrusted file: huge ones rasterise without overflowing the texel bounds (this
+  // triangle spans the whole square), NaN is refused (the job then makes an atlas instead).
+  TriMesh two;
+  two.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {1, 0, 1}, {0, 1, 1}};
+  two.faces = {{0, 1, 2}, {3, 4, 5}};
+  CornerUVs uvs = {{UV{0.1f, 0.1f}, UV{0.5f, 0.1f}, UV{0.1f, 0.5f}}, {UV{-1e30f, 1e30f}, UV{1e30f, 1e30f}, UV{0, -1e30f}}};
+  const FaceSignal col = {{1, 0, 0}, {0, 1, 0}};
+  BakeOptions o;
+  o.size = 32;
+  BakeReport r;
+  bake_texture(two, uvs, two, col, o, &r);
+  EXPECT_GT(r.covered_texels, 0);
+  uvs[1][0][0] = std::nanf("");
+  EXPECT_THROW(bake_texture(two, uvs, two, col, o), InvalidArgument);
+}
+
 // ---- atlas ------------------------------------------------------------------------------
 
 namespace {

@@ -123,10 +123,12 @@ template <typename F>
 void for_texels_near(const UvTriangle& t, int n, double reach, F&& visit) {
   const double lo_x = std::min({t.p[0].x, t.p[1].x, t.p[2].x}), hi_x = std::max({t.p[0].x, t.p[1].x, t.p[2].x});
   const double lo_y = std::min({t.p[0].y, t.p[1].y, t.p[2].y}), hi_y = std::max({t.p[0].y, t.p[1].y, t.p[2].y});
-  const int x0 = std::max(0, static_cast<int>(std::ceil(lo_x - reach - 0.5)));
-  const int x1 = std::min(n - 1, static_cast<int>(std::floor(hi_x + reach - 0.5)));
-  const int y0 = std::max(0, static_cast<int>(std::ceil(lo_y - reach - 0.5)));
-  const int y1 = std::min(n - 1, static_cast<int>(std::floor(hi_y + reach - 0.5)));
+  // Clamped as doubles before the casts: UVs from a file may be huge (the cast would overflow).
+  const auto clamp_to = [n](double v) { return static_cast<int>(std::clamp(v, -1.0, static_cast<double>(n))); };
+  const int x0 = std::max(0, clamp_to(std::ceil(lo_x - reach - 0.5)));
+  const int x1 = std::min(n - 1, clamp_to(std::floor(hi_x + reach - 0.5)));
+  const int y0 = std::max(0, clamp_to(std::ceil(lo_y - reach - 0.5)));
+  const int y1 = std::min(n - 1, clamp_to(std::floor(hi_y + reach - 0.5)));
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) visit(x, y, Vec3{x + 0.5, y + 0.5, 0});
 }

@@ -215,6 +215,13 @@ SynthJobReport run_synth_job(const SynthJob& job) {
       })) {
     const int n = job.texture_size != 0 ? job.texture_size : default_texture_size(fine.num_faces());
     rep.texture_size = n;
+    const bool finite = std::all_of(surface_uvs.begin(), surface_uvs.end(), [](const std::array<UV, 3>& f) {
+      return std::all_of(f.begin(), f.end(), [](const UV& uv) { return std::isfinite(uv[0]) && std::isfinite(uv[1]); });
+    });
+    if (!finite) {
+      warn(*job.mesh + ": some texture coordinates are NaN or infinite; ignored them all and made a new UV atlas");
+      surface_uvs.clear();
+    }
     if (surface_uvs.empty()) {
       const auto ta = std::chrono::steady_clock::now();
       AtlasOptions ao;
