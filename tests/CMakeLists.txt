@@ -9,7 +9,7 @@ function(surftex_test name)
   target_compile_definitions(${name} PRIVATE
     SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data"
     SURFTEX_CLI="$<TARGET_FILE:surftex_cli>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 endfunction()
 
 surftex_test(test_hierarchy test_hierarchy.cpp)
@@ -30,7 +30,7 @@ target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
 target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written
 surftex_test(test_synth test_synth.cpp)
 surftex_test(test_cli test_cli.cpp)
-target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json assimp::assimp)
 add_dependencies(test_cli surftex_cli)
 # Not a test: the helper of scripts/report.sh (make report): sample reduction, HTML and tables.
 add_executable(report_tool ${PROJECT_SOURCE_DIR}/tools/report_tool.cpp)
@@ -51,3 +51,8 @@ find_package(ZLIB REQUIRED)
 target_link_libraries(test_untrusted PRIVATE ZLIB::ZLIB)
 target_compile_definitions(test_untrusted PRIVATE SURFTEX_REGRESS_DIR="${PROJECT_SOURCE_DIR}/tests/regress")
 add_dependencies(test_untrusted surftex_cli)
+surftex_test(test_bake test_bake.cpp)
+target_link_libraries(test_bake PRIVATE assimp::assimp)  # an independent reader of the files written
+# node (glTF validator) and headless Chromium (viewer page): skipped, with the reason, without them.
+surftex_test(test_web test_web.cpp)
+add_dependencies(test_web surftex_cli)

@@ -29,6 +29,19 @@ std::string to_json(const SynthStats& s) {
   j["reuse"] = reuse;
   j["seconds_per_level"] = s.seconds_per_level;
   j["searches_per_level"] = s.searches_per_level;
+  if (s.texture) {
+    const SynthStats::Texture& x = *s.texture;
+    nlohmann::ordered_json t;
+    t["size"] = x.size;
+    t["uv_source"] = x.uv_source;
+    if (x.atlas)
+      t["atlas"] = {{"charts", x.atlas->charts}, {"coverage", x.atlas->coverage}, {"l2_stretch", x.atlas->l2_stretch},
+                    {"seconds", x.atlas->seconds}};
+    t["texels_covered"] = x.texels_covered;
+    t["texels_overlapping"] = x.texels_overlapping;
+    t["seconds_bake"] = x.seconds_bake;
+    j["texture"] = t;
+  }
   j["warnings"] = s.warnings;
   return j.dump(2) + "\n";
 }
@@ -73,6 +86,21 @@ SynthStats parse_synth_stats(const std::string& text) {
                          r.at("never_used").get<double>()});
     get("seconds_per_level", s.seconds_per_level);
     get("searches_per_level", s.searches_per_level);
+    if (j.contains("texture") && j["texture"].is_object()) {
+      const auto& t = j["texture"];
+      SynthStats::Texture x;
+      x.size = t.value("size", 0);
+      x.uv_source = t.value("uv_source", std::string());
+      if (t.contains("atlas") && t["atlas"].is_object()) {
+        const auto& a = t["atlas"];
+        x.atlas = SynthStats::Texture::Atlas{a.value("charts", std::int64_t(0)), a.value("coverage", 0.0),
+                                             a.value("l2_stretch", 0.0), a.value("seconds", 0.0)};
+      }
+      x.texels_covered = t.value("texels_covered", std::int64_t(0));
+      x.texels_overlapping = t.value("texels_overlapping", std::int64_t(0));
+      x.seconds_bake = t.value("seconds_bake", 0.0);
+      s.texture = x;
+    }
     get("warnings", s.warnings);
   } catch (const nlohmann::json::exception& e) {
     throw FormatError(std::string("synth stats: unexpected content (") + e.what() + ")");

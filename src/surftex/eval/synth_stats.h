@@ -40,6 +40,20 @@ struct SynthStats {
   std::vector<double> seconds_per_level;
   /// One per face and pass, plus the speculative results searched again (docs/search.md).
   std::vector<std::int64_t> searches_per_level;
+  /// Texture outputs (.obj / .glb) only: the size, where the UVs came from ("input" or
+  /// "atlas"), the atlas's charts, coverage and L2 stretch, the bake's figures.
+  struct Texture {
+    int size = 0;
+    std::string uv_source;
+    struct Atlas {
+      std::int64_t charts = 0;
+      double coverage = 0, l2_stretch = 0, seconds = 0;
+    };
+    std::optional<Atlas> atlas;
+    std::int64_t texels_covered = 0, texels_overlapping = 0;
+    double seconds_bake = 0;
+  };
+  std::optional<Texture> texture;
   std::vector<std::string> warnings;
 };
 

@@ -14,3 +14,4 @@ list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/remesh.cpp src/surftex/mesh/io
 list(APPEND SURFTEX_SOURCES src/surftex/mesh/io.cpp src/surftex/mesh/repair.cpp)
 # units.cpp: the power-of-two rescaling of meshes in absurd units (units.h).
 list(APPEND SURFTEX_SOURCES src/surftex/mesh/units.cpp)
+list(APPEND SURFTEX_SOURCES src/surftex/mesh/uv.cpp)

@@ -10,6 +10,8 @@
 #include <future>
 #include <memory>
 
+#include "surftex/bake/atlas.h"
+#include "surftex/bake/bake.h"
 #include "surftex/core/atomic_file.h"
 #include "surftex/core/error.h"
 #include "surftex/core/limits.h"
@@ -44,6 +46,15 @@ void check_writable(const std::string& path) {
   if (fs::is_directory(path, ec)) throw IoError("cannot write '" + path + "': it is a directory");
 }
 
+/// The kind of an output by its name: ".surface.glb" before ".glb".
+std::string output_kind(const std::string& path) {
+  std::string name = std::filesystem::path(path).filename().string();
+  std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string suffix = ".surface.glb";
+  if (name.size() > suffix.size() && name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) return suffix;
+  return extension_of(path);
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -70,11 +81,22 @@ void validate(const SynthJob& job) {
   check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,
               "--penalty must be a number in [1, 1e6] (1 turns the count penalty off)");
   check_levels(job.synthesis.coherent_from_level, "--approx-from");
-  if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.ply, .glb or .png)");
+  if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.obj, .glb, .ply, .surface.glb or .png)");
+  if (job.texture_size != 0) check_texture_size(job.texture_size);
   for (const std::string& o : job.outputs) {
-    const std::string e = extension_of(o);
-    if (e != ".ply" && e != ".glb" && e != ".png")
-      throw InvalidArgument("unknown output type '" + o + "': use a .ply, .glb or .png file name");
+    const std::string e = output_kind(o);
+    if (e != ".ply" && e != ".glb" && e != ".png" && e != ".obj" && e != ".surface.glb")
+      throw InvalidArgument("unknown output type '" + o + "': use a .obj, .glb, .ply, .surface.glb or .png file name");
+    if ((e == ".obj" || e == ".glb") && !job.mesh)
+      throw InvalidArgument("'" + o + "': a textured " + e.substr(1) +
+                            " needs --mesh (a plane's texture is its .png; X.surface.glb holds the plane's faces)");
+    if (e == ".obj") {
+      const std::string stem = std::filesystem::path(o).replace_extension("").string();
+      for (const std::string& other : job.outputs)
+        if (std::filesystem::path(other).replace_extension("").string() == stem &&
+            (extension_of(other) == ".png" || extension_of(other) == ".mtl"))
+          throw InvalidArgument("'" + other + "' is the texture (or material) of '" + o + "': name the other output differently");
+    }
     check_writable(o);
   }
   if (job.stats) {
@@ -106,11 +128,14 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   const Image sample = prepare_sample(raw, K, sample_warnings);
   for (const auto& w : sample_warnings) warn(w);
   TriMesh surface;
+  CornerUVs surface_uvs;  // the input's own UVs, per corner (empty: none)
   if (job.mesh) {
     MeshReadReport mr;
     MeshReadOptions mo;
     mo.limits = job.limits;
-    surface = load_mesh(*job.mesh, mo, &mr);
+    MeshData md = load_mesh_data(*job.mesh, mo, &mr);
+    surface = std::move(md.mesh);
+    surface_uvs = std::move(md.corner_uvs);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
   }
   // A mesh in absurd units (1e30 across, or 1e-30) is worked on scaled by 2^-unit, exactly, and
@@ -195,12 +220,79 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   }
   const TriMesh& fine = unit != 0 ? fine_in_units : target.finest().mesh;
   const FaceColours colours = to_face_colours(R.G.back());
+  // The texture of the input mesh, baked once for every .obj / .glb output.
+  std::string texture_png;
+  SynthStats::Texture tx;
+  if (std::any_of(job.outputs.begin(), job.outputs.end(), [](const std::string& o) {
+        const std::string k = output_kind(o);
+        return k == ".obj" || k == ".glb";
+      })) {
+    const int n = job.texture_size != 0 ? job.texture_size : default_texture_size(fine.num_faces());
+    tx.size = n;
+    const bool finite = std::all_of(surface_uvs.begin(), surface_uvs.end(), [](const std::array<UV, 3>& f) {
+      return std::all_of(f.begin(), f.end(), [](const UV& uv) { return std::isfinite(uv[0]) && std::isfinite(uv[1]); });
+    });
+    if (!finite) {
+      warn(*job.mesh + ": some texture coordinates are NaN or infinite; ignored them all and made a new UV atlas");
+      surface_uvs.clear();
+    }
+    if (surface_uvs.empty()) {
+      const auto ta = std::chrono::steady_clock::now();
+      AtlasOptions ao;
+      ao.texture_size = n;
+      AtlasReport ar;
+      surface_uvs = make_atlas(surface, ao, &ar);
+      tx.uv_source = "atlas";
+      tx.atlas = SynthStats::Texture::Atlas{ar.charts, ar.coverage, ar.l2_stretch, seconds_since(ta)};
+    } else {
+      tx.uv_source = "input";
+      Index outside = 0;
+      for (const auto& f : surface_uvs)
+        for (const UV& uv : f)
+          if (!(uv[0] >= 0 && uv[0] <= 1 && uv[1] >= 0 && uv[1] <= 1)) {
+            ++outside;
+            break;
+          }
+      if (outside > 0)
+        warn(std::to_string(outside) + " faces have UVs outside the unit square; their parts outside get no texels");
+    }
+    BakeOptions bo;
+    bo.size = n;
+    BakeReport br;
+    // (Both surfaces in the working units: the bake measures distances between them.)
+    const TextureImage tex = bake_texture(surface, surface_uvs, target.finest().mesh, R.G.back(), bo, &br);
+    tx.texels_covered = br.covered_texels;
+    tx.texels_overlapping = br.overlapping_texels;
+    tx.seconds_bake = br.seconds;
+    if (br.overlapping_texels > 0)
+      warn(std::to_string(br.overlapping_texels) +
+           " texels lie in two or more UV triangles (overlapping or mirrored islands): each takes the surface point "
+           "of its lowest-numbered face, so the other faces there show that point's colour");
+    if (br.degenerate_uv_faces > 0)
+      warn(std::to_string(br.degenerate_uv_faces) + " faces have a zero-area UV triangle and get no texels of their own");
+    texture_png = encode_png(tex);
+    st.texture = tx;
+  }
+  // The input mesh as the textured outputs hold it: in its own units.
+  TriMesh surface_in_units;
+  if (unit != 0) {
+    surface_in_units = surface;
+    scale_by_power_of_two(surface_in_units, unit);
+  }
+  const TriMesh& user_mesh = unit != 0 ? surface_in_units : surface;
   for (const std::string& out : job.outputs) {
-    const std::string e = extension_of(out);
+    const std::string e = output_kind(out);
     if (e == ".ply") {
       write_ply(out, fine, colours);
-    } else if (e == ".glb") {
+    } else if (e == ".surface.glb") {
       write_glb(out, fine, colours);
+    } else if (e == ".glb") {
+      write_textured_glb(out, user_mesh, surface_uvs, texture_png);
+    } else if (e == ".obj") {
+      write_textured_obj(out, user_mesh, surface_uvs, texture_png);
+      const std::filesystem::path p(out);
+      rep.written.push_back(std::filesystem::path(p).replace_extension(".mtl").string());
+      rep.written.push_back(std::filesystem::path(p).replace_extension(".png").string());
     } else if (job.mesh) {
       save_png(render_preview(target.finest().mesh, colours), out);  // (the view fits any unit)
     } else {

@@ -24,7 +24,17 @@ struct SynthJob {
   int levels = 4;
   std::vector<int> neighbourhood_sizes;  ///< empty: 12 at level 0, 36 above
   SynthesisOptions synthesis;
-  std::vector<std::string> outputs;   ///< .ply, .glb, .png
+  /// What each output holds, by its name:
+  ///   X.ply          the synthesis surface (finest level), face colours + vertex colours;
+  ///   X.surface.glb  the synthesis surface as GLB, one colour per face (unwelded);
+  ///   X.glb          the input mesh (after welding and repair only) with its UVs, or a new
+  ///                  atlas when it has none, and the baked texture embedded (--mesh only);
+  ///   X.obj          the same as X.obj + X.mtl + X.png (--mesh only);
+  ///   X.png          a preview render (--mesh), or the planar texture (--plane).
+  std::vector<std::string> outputs;
+  /// Texture width = height for .obj / .glb outputs: a power of two in [16, 8192]; 0: about
+  /// one texel per finest face (bake/bake.h default_texture_size).
+  int texture_size = 0;
   std::optional<std::string> stats;   ///< .json
   InputLimits limits;                 ///< for the sample and mesh files (core/limits.h)
   /// Receives one line per warning (sample resized, levels lowered, mesh repaired, ...).
