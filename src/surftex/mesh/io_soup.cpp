@@ -261,39 +261,32 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
                std::to_string(scanner.size_of_facets()) + " faces, more than its " + std::to_string(file_size) +
                " bytes can hold (truncated, or a wrong header)",
            "re-export the file");
-
-    // CGAL's ascii vertex scanner takes whatever numbers follow x y z (after normals and texture
-    // coordinates) as the colour and reads three of them unchecked: a COFF vertex line with 2
-    // extra numbers, or fewer than the header's layout needs, read past its buffer (found by
-    // fuzzing). Every vertex line must hold the layout's numbers, plus 0, 1, 3 or 4 for colour.
-    if (!scanner.binary() && (scanner.has_colors() || scanner.has_normals() || scanner.has_textures())) {
-      const std::size_t h = scanner.is_homogeneous() ? 1 : 0;
-      const std::size_t base = 3 + h + (scanner.has_normals() ? 3 + h : 0) + (scanner.has_textures() ? 2 + h : 0);
-      std::string line;
-      for (std::size_t v = 0; v < scanner.size_of_vertices();) {
-        if (!std::getline(hin, line))  // (CGAL would still read a colour for the missing line)
-          fail(path,
-               "the file ends after " + std::to_string(v) + " of its " + std::to_string(scanner.size_of_vertices()) +
-                   " vertices (truncated)",
-               "re-export the file");
-        const std::size_t hash = line.find('#');
-        if (hash != std::string::npos) line.resize(hash);
-        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-        std::istringstream numbers(line);
-        std::size_t k = 0;
-        for (double d; numbers >> d;) ++k;
-        const std::size_t extra = k >= base ? k - base : 99;
-        if (extra == 99 || (scanner.has_colors() ? !(extra == 0 || extra == 1 || extra == 3 || extra == 4) : false))
-          fail(path,
-               "vertex " + std::to_string(v) + " has " + std::to_string(k) + " numbers, which do not fit its header's layout (" +
-                   std::to_string(base) + " per vertex, then 0, 1, 3 or 4 for a colour)",
-               "re-export the file");
-        ++v;
-      }
+  }
+  // CGAL's ascii vertex scanner takes whatever numbers follow x y z (and the normals and texture
+  // coordinates of NOFF / STOFF) as the vertex colour and reads three of them unchecked: a short,
+  // odd or missing COFF vertex line read past its buffer (heap-buffer-overflow, found by
+  // fuzzing). surftex uses none of these per-vertex extras, and x y z come first in every layout,
+  // so an ascii header's ST, C and N prefixes are dropped before CGAL sees it: it reads the
+  // coordinates and ignores the rest of each line. Homogeneous (4OFF) and n-dimensional (nOFF)
+  // files are refused.
+  std::string text = read_bytes(path, 0, static_cast<std::size_t>(file_size));
+  {
+    const std::size_t k0 = text.find_first_not_of(" \t\r\n");
+    // The keyword as CGAL reads it: the prefix letters, then "OFF" (whatever follows).
+    const std::size_t off = k0 == std::string::npos ? k0 : text.find("OFF", k0);
+    const std::string prefix = off == std::string::npos || off - k0 > 8 ? "-" : text.substr(k0, off - k0);
+    const std::size_t line_end = off == std::string::npos ? off : text.find('\n', off);
+    const bool binary = off != std::string::npos &&
+                        text.substr(off, line_end == std::string::npos ? std::string::npos : line_end - off).find("BINARY") !=
+                            std::string::npos;
+    if (prefix.find_first_not_of("STCN4n") == std::string::npos) {
+      if (prefix.find_first_of("4n") != std::string::npos)
+        fail(path, "homogeneous or n-dimensional OFF ('" + one_line(prefix) + "OFF') is not read",
+             "save the mesh as plain OFF, PLY or OBJ");
+      if (!binary) text.replace(k0, prefix.size(), "");
     }
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
+  std::istringstream in(text);
   std::vector<CgalPoint> points;
   std::vector<BoundedPolygon> polygons;
   t_max_polygon = static_cast<std::size_t>(file_size / 2);
