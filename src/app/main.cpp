@@ -11,6 +11,7 @@
 #include "surftex/core/error.h"
 #include "surftex/eval/evaluate.h"
 #include "surftex/hierarchy/base_stats.h"
+#include "surftex/hierarchy/face_hierarchy.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
@@ -86,17 +87,26 @@ int run_info(const std::string& path, std::int64_t faces, int levels, bool json)
   MeshStats in = compute_base_stats(mesh);
   in.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   MeshStats out;
+  SurfaceFit fit;
   const bool remeshed = faces > 0;
   if (remeshed) {
     if (levels < 1 || levels > 8) throw InvalidArgument("--levels must be between 1 and 8");
     t0 = Clock::now();
     RemeshOptions ro;
     ro.target_faces = base_target_faces(faces, levels);
-    const TriMesh base = remesh_to_base(mesh, ro);
+    TriMesh base = remesh_to_base(mesh, ro);
     out = compute_base_stats(base);
     out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    // The finest level of the hierarchy the synthesis would texture, displaced onto the input.
+    const SurfaceReference reference(mesh);
+    HierarchyOptions ho;
+    ho.reference = &reference;
+    const FaceHierarchy H = FaceHierarchy::from_base(std::move(base), levels, SubdivisionRule::kButterfly, ho);
+    fit = measure_surface_fit(reference, H.finest().mesh);
   }
-  const std::string s = json ? info_json(in, remeshed ? &out : nullptr) : info_text(in, remeshed ? &out : nullptr);
+  const SurfaceFit* finest = remeshed ? &fit : nullptr;
+  const std::string s = json ? info_json(in, remeshed ? &out : nullptr, 2, finest)
+                             : info_text(in, remeshed ? &out : nullptr, finest);
   std::fputs(s.c_str(), stdout);
   if (!s.empty() && s.back() != '\n') std::fputc('\n', stdout);
   return 0;

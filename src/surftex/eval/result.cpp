@@ -87,8 +87,11 @@ ResultTexture result_from_mesh(const TriMesh& finest, const FaceSignal& colours,
   std::vector<TriMesh> lv = levels > 1 ? rebuild_levels(finest, levels, &why) : std::vector<TriMesh>{};
   SubdivisionRule rule = SubdivisionRule::kButterfly;
   if (!lv.empty() && !detect_subdivision_rule(lv[levels - 2], finest, &rule)) {
-    lv.clear();
-    why = "the vertex positions follow neither the butterfly nor the midpoint rule";
+    // Neither rule: a surface result whose levels were displaced onto the input
+    // (mesh/displace.h). The rebuilt levels carry the positions themselves.
+    r.hierarchy = FaceHierarchy::from_levels(std::move(lv));
+    r.multilevel = true;
+    return r;
   }
   if (!lv.empty()) {
     r.hierarchy = FaceHierarchy::from_base(std::move(lv[0]), levels, rule);

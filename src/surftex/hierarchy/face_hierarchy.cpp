@@ -194,19 +194,62 @@ std::vector<FaceColour> two_colour(const Connectivity& conn, Index num_faces, In
 }
 
 FaceHierarchy FaceHierarchy::from_base(TriMesh base, int levels, SubdivisionRule rule) {
+  return from_base(std::move(base), levels, rule, HierarchyOptions{});
+}
+
+FaceHierarchy FaceHierarchy::from_base(TriMesh base, int levels, SubdivisionRule rule, const HierarchyOptions& opts) {
+  std::vector<TriMesh> given;
+  given.push_back(std::move(base));
+  return build(std::move(given), levels, rule, opts);
+}
+
+FaceHierarchy FaceHierarchy::from_levels(std::vector<TriMesh> levels) {
+  if (levels.empty()) throw InvalidArgument("from_levels: no level given");
+  const int K = static_cast<int>(levels.size());
+  return build(std::move(levels), K, SubdivisionRule::kMidpoint, HierarchyOptions{});
+}
+
+// Levels 0..given.size()-1 are taken as given (their faces checked against the subdivision of
+// the level below); the others are subdivided with `rule` and, with opts.reference, displaced.
+FaceHierarchy FaceHierarchy::build(std::vector<TriMesh> given, int levels, SubdivisionRule rule,
+                                   const HierarchyOptions& opts) {
   if (levels < 1) throw InvalidArgument("levels must be at least 1 (got " + std::to_string(levels) + ")");
-  if (base.num_faces() == 0) throw TopologyError("the base mesh has no faces");
+  if (given.empty() || given[0].num_faces() == 0) throw TopologyError("the base mesh has no faces");
   FaceHierarchy H;
   H.levels_.resize(levels);
   HierarchyLevel& L0 = H.levels_[0];
-  L0.mesh = std::move(base);
+  L0.mesh = std::move(given[0]);
   L0.conn = Connectivity(L0.mesh);
   L0.colour = two_colour(L0.conn, L0.mesh.num_faces(), &L0.colour_conflicts);
   fill_geometry(L0);
+  std::vector<char> creases;
+  if (opts.reference) {
+    creases = opts.base_creases.empty() ? opts.reference->crease_halfedges(L0.mesh, L0.conn) : opts.base_creases;
+    if (creases.size() != static_cast<std::size_t>(L0.conn.num_halfedges()))
+      throw InvalidArgument("base_creases must have one flag per base halfedge");
+  }
+  if (opts.reports) opts.reports->clear();
   for (int k = 1; k < levels; ++k) {
     const HierarchyLevel& P = H.levels_[k - 1];
     HierarchyLevel& L = H.levels_[k];
-    L.mesh = subdivide(P.mesh, P.conn, rule);
+    if (static_cast<std::size_t>(k) < given.size()) {
+      L.mesh = std::move(given[static_cast<std::size_t>(k)]);
+      const TriMesh sub = subdivide(P.mesh, P.conn, SubdivisionRule::kMidpoint);
+      if (sub.faces != L.mesh.faces || sub.num_vertices() != L.mesh.num_vertices())
+        throw InvalidArgument("level " + std::to_string(k) +
+                              " is not the 1-to-4 subdivision of the level below in surftex's numbering");
+      for (Index v = 0; v < P.mesh.num_vertices(); ++v)
+        if (!(L.mesh.positions[v] == P.mesh.positions[v]))
+          throw InvalidArgument("level " + std::to_string(k) + " moves vertex " + std::to_string(v) +
+                                " of the level below");
+    } else {
+      L.mesh = subdivide(P.mesh, P.conn, rule);
+      if (opts.reference) {
+        DisplaceReport rep;
+        creases = opts.reference->displace(P.mesh, P.conn, creases, L.mesh, &rep);
+        if (opts.reports) opts.reports->push_back(rep);
+      }
+    }
     L.conn = Connectivity(L.mesh);
     L.colour.resize(L.mesh.num_faces());
     #pragma omp parallel for schedule(static)

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "surftex/mesh/displace.h"
 #include "surftex/mesh/subdivide.h"
 #include "surftex/mesh/trimesh.h"
 
@@ -34,6 +35,21 @@ struct HierarchyLevel {
   Index num_faces() const { return mesh.num_faces(); }
 };
 
+/// How from_base builds the levels above the base.
+struct HierarchyOptions {
+  /// The surface the levels sample (Lee, Moreton and Hoppe 2000; mesh/displace.h): when set,
+  /// each level is subdivided from the one before and its new vertices are then displaced onto
+  /// this surface (SurfaceReference::displace), so every level lies on the user's surface and
+  /// centroids, areas and sigma are those of the displaced positions. Null: plain subdivision
+  /// (the planar sample grids, and callers whose base is the whole surface).
+  const SurfaceReference* reference = nullptr;
+  /// Crease flags per base halfedge for the displacement; empty: the reference's
+  /// crease_halfedges of the base.
+  std::vector<char> base_creases;
+  /// Receives one report per displaced level (levels 1..K-1) when not null.
+  std::vector<DisplaceReport>* reports = nullptr;
+};
+
 class FaceHierarchy {
  public:
   FaceHierarchy() = default;
@@ -43,6 +59,15 @@ class FaceHierarchy {
   /// few conflicting edges (greedy plus local improvement); see base_colour_conflicts().
   /// Throws TopologyError for a non-manifold base, InvalidArgument for levels < 1.
   static FaceHierarchy from_base(TriMesh base, int levels, SubdivisionRule rule);
+  /// The same, with the levels displaced onto opts.reference when it is set.
+  static FaceHierarchy from_base(TriMesh base, int levels, SubdivisionRule rule, const HierarchyOptions& opts);
+
+  /// A hierarchy whose levels are given (coarsest first), positions included: level k+1 must
+  /// have the faces of the 1-to-4 subdivision of level k in surftex's numbering, and the
+  /// coarse vertices first (as from_base makes them, displaced or not). Colours as from_base.
+  /// Throws InvalidArgument when a level does not follow the numbering, TopologyError for a
+  /// non-manifold base.
+  static FaceHierarchy from_levels(std::vector<TriMesh> levels);
 
   /// A planar regular triangular grid (section 4.6, paper-notes "Sample image to triangular
   /// grids"): `base_rows` rows of equilateral triangles of height (y1 - y0) / base_rows covering
@@ -57,6 +82,7 @@ class FaceHierarchy {
   Index base_colour_conflicts() const { return levels_.empty() ? 0 : levels_[0].colour_conflicts; }
 
  private:
+  static FaceHierarchy build(std::vector<TriMesh> given, int levels, SubdivisionRule rule, const HierarchyOptions& opts);
   std::vector<HierarchyLevel> levels_;
 };
 

@@ -63,6 +63,19 @@ nlohmann::ordered_json to_json(const MeshStats& s) {
   return j;
 }
 
+nlohmann::ordered_json to_json(const SurfaceFit& f) {
+  nlohmann::ordered_json j;
+  j["faces"] = f.faces;
+  j["min_angle_deg"] = f.min_angle_deg;
+  j["flipped_faces"] = f.flipped_faces;
+  j["fidelity"] = {{"mean_pct", f.fidelity.mean_pct},
+                   {"max_pct", f.fidelity.max_pct},
+                   {"input_to_result_max_pct", f.fidelity.input_to_result_max_pct},
+                   {"result_to_input_max_pct", f.fidelity.result_to_input_max_pct}};
+  j["seconds"] = f.seconds;
+  return j;
+}
+
 }  // namespace
 
 MeshStats compute_mesh_stats(const TriMesh& mesh) {
@@ -146,10 +159,13 @@ MeshStats compute_mesh_stats(const TriMesh& mesh) {
 
 std::string mesh_stats_json(const MeshStats& stats, int indent) { return to_json(stats).dump(indent); }
 
-std::string info_json(const MeshStats& input, const MeshStats* remeshed, int indent) {
+std::string surface_fit_json(const SurfaceFit& fit, int indent) { return to_json(fit).dump(indent); }
+
+std::string info_json(const MeshStats& input, const MeshStats* remeshed, int indent, const SurfaceFit* finest) {
   nlohmann::ordered_json j;
   j["input"] = to_json(input);
   if (remeshed) j["remeshed"] = to_json(*remeshed);
+  if (finest) j["finest"] = to_json(*finest);
   return j.dump(indent);
 }
 
@@ -182,9 +198,18 @@ std::string mesh_stats_text(const MeshStats& s, const std::string& title) {
   return out;
 }
 
-std::string info_text(const MeshStats& input, const MeshStats* remeshed) {
+std::string info_text(const MeshStats& input, const MeshStats* remeshed, const SurfaceFit* finest) {
   std::string out = mesh_stats_text(input, "input");
   if (remeshed) out += mesh_stats_text(*remeshed, "remeshed");
+  if (finest) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "finest level:\n  faces %d, min angle %.1f deg, flipped faces %d\n"
+                  "  distance to the input: mean %.3f %%, max %.3f %% of the diagonal\n",
+                  finest->faces, finest->min_angle_deg, finest->flipped_faces, finest->fidelity.mean_pct,
+                  finest->fidelity.max_pct);
+    out += buf;
+  }
   return out;
 }
 

@@ -9,6 +9,7 @@
 #include <map>
 #include <string>
 
+#include "surftex/mesh/displace.h"
 #include "surftex/mesh/trimesh.h"
 
 namespace surftex {
@@ -57,12 +58,19 @@ MeshStats compute_mesh_stats(const TriMesh& mesh);
 /// (not defined for a non-manifold mesh) are written as null.
 std::string mesh_stats_json(const MeshStats& stats, int indent = 2);
 
+/// The finest level against the input (displace.h): {"faces", "min_angle_deg",
+/// "flipped_faces", "fidelity": {"mean_pct", "max_pct", "input_to_result_max_pct",
+/// "result_to_input_max_pct"}, "seconds"}.
+std::string surface_fit_json(const SurfaceFit& fit, int indent = 2);
+
 /// The object printed by `surftex info MESH [--faces N] [--json]`: {"input": {...}} and, when
-/// `remeshed` is given, "remeshed": {...}, each as in mesh_stats_json.
-std::string info_json(const MeshStats& input, const MeshStats* remeshed, int indent = 2);
+/// `remeshed` is given, "remeshed": {...}, each as in mesh_stats_json; with `finest` (the
+/// hierarchy's finest level, `--levels K`), "finest": {...} as in surface_fit_json.
+std::string info_json(const MeshStats& input, const MeshStats* remeshed, int indent = 2,
+                      const SurfaceFit* finest = nullptr);
 
 /// The same content as a few human-readable lines (one block per mesh), ending in a newline.
 std::string mesh_stats_text(const MeshStats& stats, const std::string& title);
-std::string info_text(const MeshStats& input, const MeshStats* remeshed);
+std::string info_text(const MeshStats& input, const MeshStats* remeshed, const SurfaceFit* finest = nullptr);
 
 }  // namespace surftex

@@ -985,6 +985,25 @@ SM cgal_remesh(const SM& src, const FaceTree& src_tree, const RemeshOptions& opt
   return std::move(*best);
 }
 
+// CGAL's relaxation slides border vertices along the remeshed border (chords of the input's
+// border curve), and the projection then cannot bring a point off an open surface's edge back:
+// on mech_holes at 1,250 faces, border vertices ended up to 0.75 L beyond the input's rims.
+// Each border vertex goes to the nearest point of the input's border edges (the later steps
+// keep it on them: they move border vertices only along the input's border segments).
+void snap_border_to_input(SM& mesh, const SM& src) {
+  std::vector<Segment> border;
+  for (EI e : src.edges())
+    if (src.is_border(e)) {
+      const HI h = src.halfedge(e);
+      border.emplace_back(src.point(src.source(h)), src.point(src.target(h)));
+    }
+  if (border.empty()) return;
+  SegmentTree tree(border.cbegin(), border.cend());
+  tree.accelerate_distance_queries();
+  for (VI v : mesh.vertices())
+    if (mesh.is_border(v)) mesh.point(v) = tree.closest_point(mesh.point(v));
+}
+
 }  // namespace
 
 TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshReport* report) {
@@ -1017,6 +1036,7 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
 
   auto t_step = std::chrono::steady_clock::now();
   SM mesh = cgal_remesh(src, src_tree, opts, kCgalLengthFactor * L0, rep);
+  snap_border_to_input(mesh, src);
   record("cgal", mesh, seconds_since(t_step));
 
   if (opts.valence_improvement) {

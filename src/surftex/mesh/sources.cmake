@@ -10,5 +10,7 @@ list(APPEND SURFTEX_SOURCES src/surftex/mesh/mesh_stats.cpp)
 # The CGAL sources (built as their own object library, compiled as one unity translation unit:
 # CGAL's headers are parsed once): the remesher and the PLY/OFF soup readers.
 list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/remesh.cpp src/surftex/mesh/io_soup.cpp)
+# displace.cpp: the displacement onto the input surface and the fidelity measures (AABB trees).
+list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/displace.cpp)
 # io.cpp: assimp for the other formats, and the checks; repair.cpp is plain C++.
 list(APPEND SURFTEX_SOURCES src/surftex/mesh/io.cpp src/surftex/mesh/repair.cpp)

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <future>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "surftex/core/atomic_file.h"
@@ -17,6 +18,7 @@
 #include "surftex/image/image.h"
 #include "surftex/mesh/export.h"
 #include "surftex/mesh/io.h"
+#include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
 #include "surftex/render/render.h"
 #include "surftex/synth/targets.h"
@@ -140,6 +142,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   stage("remesh");
   t0 = std::chrono::steady_clock::now();
   FaceHierarchy target;
+  std::optional<SurfaceReference> reference;  // the input surface, which every level samples
   if (job.mesh) {
     std::int64_t finest = job.faces;
     if (finest == 0 && job.scale > 0) finest = faces_for_scale(surface, job.scale, sample.width);
@@ -147,7 +150,10 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     RemeshOptions ro;
     ro.target_faces = base_target_faces(finest, K);
     TriMesh base = remesh_to_base(surface, ro);
-    target = FaceHierarchy::from_base(std::move(base), K, SubdivisionRule::kButterfly);
+    reference.emplace(surface);
+    HierarchyOptions ho;
+    ho.reference = &*reference;
+    target = FaceHierarchy::from_base(std::move(base), K, SubdivisionRule::kButterfly, ho);
     if (target.base_colour_conflicts() > 0)
       warn("the remeshed base has " + std::to_string(target.base_colour_conflicts()) +
            " two-colouring conflicts (odd-valence vertices); their faces get an approximate pyramid");
@@ -214,6 +220,9 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   j["passes"] = job.synthesis.passes;
   j["sample"] = {{"path", job.sample}, {"width", raw.width}, {"height", raw.height}, {"used_px", sample.width}};
   if (job.mesh) j["mesh"] = *job.mesh; else j["plane"] = job.plane;
+  // The finest level against the input surface (mesh/displace.h), measured only for the stats.
+  if (reference && job.stats)
+    j["finest"] = nlohmann::ordered_json::parse(surface_fit_json(measure_surface_fit(*reference, fine)));
   nlohmann::ordered_json reuse = nlohmann::ordered_json::array();
   for (int k = 0; k < K; ++k) {
     const auto& c = R.levels[k].counts;

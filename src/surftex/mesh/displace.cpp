@@ -1,0 +1,525 @@
+// Displaced subdivision and the fidelity measures (displace.h): CGAL AABB trees over the input's
+// triangles, boundary edges and crease edges. Part of the CGAL unity unit (SURFTEX_CGAL_SOURCES).
+//
+// Lee, Moreton and Hoppe, "Displaced subdivision surfaces", SIGGRAPH 2000, section 4.3
+// (sampling the displacement: a ray from each domain point along its normal, to the original
+// surface); here it is applied to the vertices of every level as they are made.
+#include "surftex/mesh/displace.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <string>
+
+#include <CGAL/AABB_segment_primitive.h>
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+
+#include "surftex/core/error.h"
+#include "surftex/mesh/subdivide.h"
+
+namespace surftex {
+
+// A named namespace (not an anonymous one): this file shares one unity translation unit with
+// remesh.cpp, whose anonymous namespace has helpers of the same names.
+namespace displace_detail {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using P3 = K::Point_3;
+using Tri = K::Triangle_3;
+using Seg = K::Segment_3;
+using TriIt = std::vector<Tri>::const_iterator;
+using SegIt = std::vector<Seg>::const_iterator;
+using TriTree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_triangle_primitive<K, TriIt>>>;
+using SegTree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_segment_primitive<K, SegIt>>>;
+
+constexpr double kPiValue = 3.14159265358979323846;
+
+inline Vec3 v3(const P3& p) { return {p.x(), p.y(), p.z()}; }
+inline P3 p3(const Vec3& v) { return {v.x, v.y, v.z}; }
+
+// The non-degenerate triangles of a mesh in an AABB tree, with their unit normals. The tree is
+// built and its distance accelerator primed here, so that queries from several threads only
+// read it.
+struct TriangleSet {
+  std::vector<Tri> tris;
+  std::vector<Vec3> normal;
+  std::vector<double> area;  // per triangle of `tris`
+  std::optional<TriTree> tree;
+
+  explicit TriangleSet(const TriMesh& m) {
+    tris.reserve(m.faces.size());
+    for (Index f = 0; f < m.num_faces(); ++f) {
+      const auto& t = m.faces[f];
+      const Vec3 &a = m.positions[t[0]], &b = m.positions[t[1]], &c = m.positions[t[2]];
+      const Vec3 n = cross(b - a, c - a);
+      const double len = norm(n);
+      if (!(len > 0) || !std::isfinite(len)) continue;
+      tris.emplace_back(p3(a), p3(b), p3(c));
+      normal.push_back(n / len);
+      area.push_back(0.5 * len);
+    }
+    if (tris.empty()) throw InvalidArgument("the mesh has no triangle of non-zero area");
+    tree.emplace(tris.cbegin(), tris.cend());
+    tree->build();
+    tree->accelerate_distance_queries();
+    (void)tree->closest_point(tris.front().vertex(0));  // builds the accelerator now
+  }
+  Index index(TriIt it) const { return static_cast<Index>(it - tris.cbegin()); }
+};
+
+struct SegmentSet {
+  std::vector<Seg> segs;
+  std::optional<SegTree> tree;
+  void build() {
+    if (segs.empty()) return;
+    tree.emplace(segs.cbegin(), segs.cend());
+    tree->build();
+    tree->accelerate_distance_queries();
+    (void)tree->closest_point(segs.front().source());
+  }
+  bool empty() const { return !tree; }
+  Vec3 closest(const Vec3& p) const { return v3(tree->closest_point(p3(p))); }
+};
+
+// Counter-based random numbers (splitmix64): sample i's draws depend on (seed, i) alone, so the
+// samples are the same on any number of threads.
+inline std::uint64_t mix(std::uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+inline double unit(std::uint64_t seed, std::uint64_t i, std::uint64_t k) {
+  return static_cast<double>(mix(seed * 0x632BE59BD9B4E019ull + 4 * i + k) >> 11) * 0x1.0p-53;
+}
+
+// `n` points uniformly by area on the triangles of `set`: stratified in the cumulative area
+// (sample i in the i-th n-th of it), then uniform in its triangle (the square-root rule).
+std::vector<Vec3> sample_by_area(const TriangleSet& set, std::int64_t n, std::uint64_t seed) {
+  std::vector<double> cum(set.area.size());
+  double total = 0;
+  for (std::size_t i = 0; i < set.area.size(); ++i) cum[i] = total += set.area[i];
+  std::vector<Vec3> out(static_cast<std::size_t>(n));
+  #pragma omp parallel for schedule(static)
+  for (std::int64_t i = 0; i < n; ++i) {
+    const double u = (static_cast<double>(i) + unit(seed, i, 0)) / static_cast<double>(n) * total;
+    const std::size_t f = std::min<std::size_t>(std::upper_bound(cum.begin(), cum.end(), u) - cum.begin(), cum.size() - 1);
+    const double s = std::sqrt(unit(seed, i, 1)), t = unit(seed, i, 2);
+    const Tri& tri = set.tris[f];
+    const Vec3 a = v3(tri.vertex(0)), b = v3(tri.vertex(1)), c = v3(tri.vertex(2));
+    out[static_cast<std::size_t>(i)] = (1 - s) * a + (s * (1 - t)) * b + (s * t) * c;
+  }
+  return out;
+}
+
+struct OneSided {
+  double mean = 0, max = 0;
+};
+
+// Distances from `points` to the triangles of `to`, summed in index order (the same total on
+// any number of threads).
+OneSided distances(const std::vector<Vec3>& points, const TriangleSet& to) {
+  const std::int64_t n = static_cast<std::int64_t>(points.size());
+  std::vector<double> d(points.size());
+  #pragma omp parallel for schedule(static)
+  for (std::int64_t i = 0; i < n; ++i)
+    d[static_cast<std::size_t>(i)] = std::sqrt(to.tree->squared_distance(p3(points[static_cast<std::size_t>(i)])));
+  OneSided r;
+  double sum = 0;
+  for (double x : d) {
+    sum += x;
+    r.max = std::max(r.max, x);
+  }
+  r.mean = n ? sum / static_cast<double>(n) : 0;
+  return r;
+}
+
+double bbox_diagonal(const TriMesh& m) {
+  if (m.positions.empty()) return 0;
+  Vec3 lo = m.positions[0], hi = lo;
+  for (const Vec3& p : m.positions) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  return distance(lo, hi);
+}
+
+// Angle at corner a of triangle (a, b, c), degrees; 0 for a degenerate corner.
+double corner_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const Vec3 u = b - a, v = c - a;
+  const double s = norm(cross(u, v)), d = dot(u, v);
+  if (s == 0 && d == 0) return 0;
+  return std::atan2(s, d) * 180.0 / kPiValue;
+}
+
+Fidelity fidelity_between(const TriangleSet& input, const TriangleSet& result, double diagonal,
+                          const FidelityOptions& opts) {
+  if (opts.samples < 1) throw InvalidArgument("measure_fidelity: samples must be >= 1");
+  const OneSided a = distances(sample_by_area(input, opts.samples, opts.seed), result);
+  const OneSided b = distances(sample_by_area(result, opts.samples, opts.seed + 1), input);
+  const double to_pct = diagonal > 0 ? 100.0 / diagonal : 0.0;
+  Fidelity f;
+  f.mean_pct = 0.5 * (a.mean + b.mean) * to_pct;
+  f.max_pct = std::max(a.max, b.max) * to_pct;
+  f.input_to_result_max_pct = a.max * to_pct;
+  f.result_to_input_max_pct = b.max * to_pct;
+  return f;
+}
+
+}  // namespace displace_detail
+
+using namespace displace_detail;
+
+struct SurfaceReference::Impl {
+  TriMesh mesh;
+  SurfaceReferenceOptions opts;
+  double diagonal = 0;
+  TriangleSet faces;
+  SegmentSet border, crease;
+  // The input's boundary loops as polylines in the input's orientation (each boundary halfedge
+  // source -> target), with arc lengths: border.segs[i] is edge loop_edge[i] of loop loop_of[i].
+  std::vector<std::vector<Vec3>> loop_points;   // vertices of each loop, in order
+  std::vector<std::vector<double>> loop_arc;    // arc length at each vertex (loop_arc[l][0] = 0)
+  std::vector<double> loop_length;
+  std::vector<Index> loop_of, loop_edge;
+
+  // Arc position of the boundary point nearest p: (loop, arc length).
+  std::pair<Index, double> boundary_arc(const Vec3& p) const {
+    const auto hit = border.tree->closest_point_and_primitive(p3(p));
+    const std::size_t i = static_cast<std::size_t>(hit.second - border.segs.cbegin());
+    const Index l = loop_of[i], e = loop_edge[i];
+    const Vec3 a = loop_points[l][e];
+    return {l, loop_arc[l][e] + distance(v3(hit.first), a)};
+  }
+  Vec3 boundary_point(Index l, double arc) const {
+    const auto& cum = loop_arc[l];
+    const auto& pts = loop_points[l];
+    arc = std::fmod(arc, loop_length[l]);
+    if (arc < 0) arc += loop_length[l];
+    std::size_t e = static_cast<std::size_t>(std::upper_bound(cum.begin(), cum.end(), arc) - cum.begin());
+    e = e == 0 ? 0 : e - 1;
+    const Vec3 a = pts[e], b = pts[(e + 1) % pts.size()];
+    const double len = (e + 1 < cum.size() ? cum[e + 1] : loop_length[l]) - cum[e];
+    const double t = len > 0 ? std::clamp((arc - cum[e]) / len, 0.0, 1.0) : 0.0;
+    return a + t * (b - a);
+  }
+  // The point halfway along the input's boundary from a to b, going the way the boundary runs
+  // (a coarse boundary halfedge a -> b has its face on the same side as the input's boundary
+  // halfedges); nullopt when a and b are nearest to different loops.
+  std::optional<Vec3> boundary_midpoint(const Vec3& a, const Vec3& b) const {
+    const auto [la, sa] = boundary_arc(a);
+    const auto [lb, sb] = boundary_arc(b);
+    if (la != lb) return std::nullopt;
+    double delta = sb - sa;
+    if (delta < 0) delta += loop_length[la];
+    return boundary_point(la, sa + 0.5 * delta);
+  }
+
+  Impl(const TriMesh& m, const SurfaceReferenceOptions& o) : mesh(m), opts(o), diagonal(bbox_diagonal(m)), faces(m) {}
+
+  Vec3 closest(const Vec3& p, Vec3* n) const {
+    const auto hit = faces.tree->closest_point_and_primitive(p3(p));
+    if (n) *n = faces.normal[static_cast<std::size_t>(faces.index(hit.second))];
+    return v3(hit.first);
+  }
+
+  // The input point met by the line through p along n, the nearer of the two directions: only
+  // a hit on a face that faces the same way as n (not a back-facing sheet) and not farther than
+  // max_dist counts.
+  std::optional<Vec3> cast(const Vec3& p, const Vec3& n, double max_dist) const {
+    std::optional<Vec3> best;
+    double best_d = max_dist;
+    for (double sign : {1.0, -1.0}) {
+      const K::Ray_3 ray(p3(p), K::Vector_3(sign * n.x, sign * n.y, sign * n.z));
+      const auto hit = faces.tree->first_intersection(ray);
+      if (!hit) continue;
+      const P3* q = boost::get<P3>(&hit->first);
+      if (!q) continue;  // the ray runs inside a face's plane
+      if (dot(faces.normal[static_cast<std::size_t>(faces.index(hit->second))], n) <= 0) continue;
+      const double d = distance(v3(*q), p);
+      if (d <= best_d) {
+        best_d = d;
+        best = v3(*q);
+      }
+    }
+    return best;
+  }
+};
+
+SurfaceReference::SurfaceReference(const TriMesh& input, const SurfaceReferenceOptions& opts) {
+  if (!(opts.crease_angle_deg > 0 && opts.crease_angle_deg < 180))
+    throw InvalidArgument("SurfaceReference: crease_angle_deg must be in (0, 180)");
+  if (!(opts.max_ray_factor > 0) || !std::isfinite(opts.max_ray_factor))
+    throw InvalidArgument("SurfaceReference: max_ray_factor must be > 0");
+  if (input.num_faces() == 0) throw InvalidArgument("SurfaceReference: the input mesh has no faces");
+  for (const auto& f : input.faces)
+    for (Index v : f)
+      if (v < 0 || v >= input.num_vertices()) throw InvalidArgument("SurfaceReference: a face index is out of range");
+  impl_ = std::make_unique<Impl>(input, opts);
+  const Connectivity conn(input);  // throws TopologyError for a non-manifold input
+  const double cos_crease = std::cos(opts.crease_angle_deg * kPiValue / 180.0);
+  // Boundary loops: from each unvisited boundary halfedge, follow the boundary halfedge that
+  // leaves its target (rotating clockwise around the target to the boundary).
+  std::vector<char> visited(static_cast<std::size_t>(conn.num_halfedges()), 0);
+  for (Index h0 = 0; h0 < conn.num_halfedges(); ++h0) {
+    if (conn.opposite(h0) != kNone || visited[static_cast<std::size_t>(h0)]) continue;
+    const Index l = static_cast<Index>(impl_->loop_points.size());
+    impl_->loop_points.emplace_back();
+    impl_->loop_arc.emplace_back();
+    double arc = 0;
+    for (Index h = h0; !visited[static_cast<std::size_t>(h)];) {
+      visited[static_cast<std::size_t>(h)] = 1;
+      const Vec3 a = input.positions[conn.source(h)], b = input.positions[conn.target(h)];
+      impl_->loop_points[l].push_back(a);
+      impl_->loop_arc[l].push_back(arc);
+      impl_->border.segs.emplace_back(p3(a), p3(b));
+      impl_->loop_of.push_back(l);
+      impl_->loop_edge.push_back(static_cast<Index>(impl_->loop_points[l].size()) - 1);
+      arc += distance(a, b);
+      Index g = he_next(h);  // leaves target(h); rotate until it is a boundary halfedge
+      for (int guard = 0; conn.opposite(g) != kNone && guard < 1 << 20; ++guard) g = he_next(conn.opposite(g));
+      if (conn.opposite(g) != kNone) break;
+      h = g;
+    }
+    impl_->loop_length.push_back(arc);
+  }
+  for (Index h = 0; h < conn.num_halfedges(); ++h) {
+    const Index o = conn.opposite(h);
+    const Seg s(p3(input.positions[conn.source(h)]), p3(input.positions[conn.target(h)]));
+    if (s.is_degenerate()) continue;
+    if (o == kNone) {
+      // (in the loops above)
+    } else if (h < o) {
+      const Vec3 n1 = face_normal(input, he_face(h)), n2 = face_normal(input, he_face(o));
+      if (norm(n1) > 0 && norm(n2) > 0 && dot(n1, n2) < cos_crease) impl_->crease.segs.push_back(s);
+    }
+  }
+  impl_->border.build();
+  impl_->crease.build();
+}
+
+SurfaceReference::~SurfaceReference() = default;
+SurfaceReference::SurfaceReference(SurfaceReference&&) noexcept = default;
+SurfaceReference& SurfaceReference::operator=(SurfaceReference&&) noexcept = default;
+
+const TriMesh& SurfaceReference::mesh() const { return impl_->mesh; }
+double SurfaceReference::diagonal() const { return impl_->diagonal; }
+Index SurfaceReference::crease_edges() const { return static_cast<Index>(impl_->crease.segs.size()); }
+
+Vec3 SurfaceReference::closest_point(const Vec3& p, Vec3* normal) const { return impl_->closest(p, normal); }
+
+std::vector<char> SurfaceReference::crease_halfedges(const TriMesh& mesh, const Connectivity& conn) const {
+  std::vector<char> flag(static_cast<std::size_t>(conn.num_halfedges()), 0);
+  if (impl_->crease.empty()) return flag;
+  const SegTree& tree = *impl_->crease.tree;
+  const double cos_align = std::cos(25.0 * kPiValue / 180.0);
+  for (Index h = 0; h < conn.num_halfedges(); ++h) {
+    const Index o = conn.opposite(h);
+    if (o == kNone || o < h) continue;
+    const Vec3 a = mesh.positions[conn.source(h)], b = mesh.positions[conn.target(h)];
+    const double len = distance(a, b);
+    if (!(len > 0)) continue;
+    const double tol = 1e-3 * len;
+    if (distance(impl_->crease.closest(a), a) > tol || distance(impl_->crease.closest(b), b) > tol) continue;
+    const Vec3 mid = 0.5 * (a + b);
+    const auto hit = tree.closest_point_and_primitive(p3(mid));
+    if (distance(v3(hit.first), mid) > 0.25 * len) continue;
+    const Seg& s = *hit.second;
+    const Vec3 dir = normalized(v3(s.target()) - v3(s.source()));
+    if (std::abs(dot(dir, (b - a) / len)) < cos_align) continue;
+    flag[static_cast<std::size_t>(h)] = flag[static_cast<std::size_t>(o)] = 1;
+  }
+  return flag;
+}
+
+std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connectivity& coarse_conn,
+                                             const std::vector<char>& coarse_crease, TriMesh& fine,
+                                             DisplaceReport* report) const {
+  const Index nvc = coarse.num_vertices(), nfc = coarse.num_faces();
+  const Index nvf = fine.num_vertices();
+  if (fine.num_faces() != 4 * nfc || nvf < nvc || coarse_conn.num_halfedges() != 3 * nfc)
+    throw InvalidArgument("displace: the fine mesh is not the 1-to-4 subdivision of the coarse one");
+  if (!coarse_crease.empty() && coarse_crease.size() != static_cast<std::size_t>(3 * nfc))
+    throw InvalidArgument("displace: the crease flags do not match the coarse mesh's halfedges");
+  const Index nnew = nvf - nvc;
+  // The coarse halfedge each new vertex splits (subdivide.h's numbering).
+  std::vector<Index> edge_of(static_cast<std::size_t>(nnew), kNone);
+  for (Index h = 0; h < 3 * nfc; ++h) {
+    const Index m = fine.faces[child_centre(he_face(h))][h % 3];
+    if (m < nvc || m >= nvf) throw InvalidArgument("displace: the fine mesh does not follow subdivide's numbering");
+    Index& e = edge_of[static_cast<std::size_t>(m - nvc)];
+    if (e == kNone) e = h;
+  }
+  // Domain normals: area-weighted normals of the fine (undisplaced) faces at each new vertex.
+  std::vector<Vec3> nrm(static_cast<std::size_t>(nnew));
+  for (const auto& t : fine.faces) {
+    const Vec3 c = cross(fine.positions[t[1]] - fine.positions[t[0]], fine.positions[t[2]] - fine.positions[t[0]]);
+    for (Index v : t)
+      if (v >= nvc) nrm[static_cast<std::size_t>(v - nvc)] += c;
+  }
+  enum : char { kRay, kClosest, kBoundary, kCrease, kKept };
+  // Boundary and crease vertices stay on their curves: only the others go back to the domain.
+  auto free_kind = [](char k) { return k == kRay || k == kClosest; };
+  std::vector<char> kind(static_cast<std::size_t>(nnew));
+  std::vector<Vec3> moved(static_cast<std::size_t>(nnew));
+  const Impl& I = *impl_;
+  #pragma omp parallel for schedule(dynamic, 256)
+  for (Index i = 0; i < nnew; ++i) {
+    const std::size_t s = static_cast<std::size_t>(i);
+    const Index h = edge_of[s];
+    const Vec3 p = fine.positions[nvc + i];
+    Vec3 q;
+    if (h == kNone) {  // (cannot happen for a subdivided mesh: every new vertex is on an edge)
+      q = I.closest(p, nullptr);
+      kind[s] = kClosest;
+    } else {
+      const Vec3 pa = coarse.positions[coarse_conn.source(h)], pb = coarse.positions[coarse_conn.target(h)];
+      std::optional<Vec3> on_border;
+      if (coarse_conn.opposite(h) == kNone && !I.border.empty()) on_border = I.boundary_midpoint(pa, pb);
+      if (on_border) {
+        q = *on_border;
+        kind[s] = kBoundary;
+      } else if (!coarse_crease.empty() && coarse_crease[static_cast<std::size_t>(h)] && !I.crease.empty()) {
+        // The chord's midpoint, not the butterfly point: the stencil reaches across the crease
+        // and pulls the point off it to one side.
+        q = I.crease.closest(0.5 * (pa + pb));
+        kind[s] = kCrease;
+      } else {
+        const Vec3 n = normalized(nrm[s]);
+        std::optional<Vec3> hit;
+        if (norm(n) > 0) hit = I.cast(p, n, I.opts.max_ray_factor * distance(pa, pb));
+        if (hit) {
+          q = *hit;
+          kind[s] = kRay;
+        } else {
+          q = I.closest(p, nullptr);
+          kind[s] = kClosest;
+          // A closest point that far is on another part of the surface: keep the domain point.
+          if (distance(q, p) > I.opts.max_ray_factor * distance(pa, pb)) {
+            q = p;
+            kind[s] = kKept;
+          }
+        }
+      }
+    }
+    moved[s] = q;
+  }
+  // No folds: a fine face that turned over against the domain (its normal and the undisplaced
+  // face's have a negative dot product) and points against the input too (against the normal of
+  // the input face nearest its centroid), or degenerates, gets its new vertices back at their
+  // domain points. (Turning against the domain alone is not a fold: where the base spans a
+  // funnel or a tight bend, the input itself turns away from the domain.) Jacobi rounds (every face judged on the same positions, in
+  // parallel, then the flags applied in index order), so the result does not depend on the
+  // order or the number of threads.
+  {
+    const Index nff = fine.num_faces();
+    auto at = [&](Index v) { return v < nvc ? fine.positions[v] : moved[static_cast<std::size_t>(v - nvc)]; };
+    std::vector<Vec3> n0(static_cast<std::size_t>(nff));
+    #pragma omp parallel for schedule(static)
+    for (Index f = 0; f < nff; ++f) n0[static_cast<std::size_t>(f)] = face_normal(fine, f);
+    std::vector<char> bad(static_cast<std::size_t>(nff), 0), revert(static_cast<std::size_t>(nnew), 0);
+    for (int round = 0; round < 4; ++round) {
+      #pragma omp parallel for schedule(static)
+      for (Index f = 0; f < nff; ++f) {
+        const auto& t = fine.faces[f];
+        bad[static_cast<std::size_t>(f)] = 0;
+        bool movable = false;
+        for (Index v : t) movable = movable || (v >= nvc && free_kind(kind[static_cast<std::size_t>(v - nvc)]));
+        if (!movable) continue;
+        const Vec3 a = at(t[0]), b = at(t[1]), c = at(t[2]);
+        const Vec3 n = cross(b - a, c - a);
+        if (dot(n, n0[static_cast<std::size_t>(f)]) > 0) continue;
+        Vec3 n_in;
+        I.closest((a + b + c) / 3.0, &n_in);
+        bad[static_cast<std::size_t>(f)] = !(dot(n, n_in) > 0);
+      }
+      std::fill(revert.begin(), revert.end(), 0);
+      bool any = false;
+      for (Index f = 0; f < nff; ++f) {
+        if (!bad[static_cast<std::size_t>(f)]) continue;
+        for (Index v : fine.faces[f])
+          if (v >= nvc && free_kind(kind[static_cast<std::size_t>(v - nvc)])) revert[static_cast<std::size_t>(v - nvc)] = any = 1;
+      }
+      if (!any) break;
+      for (Index i = 0; i < nnew; ++i)
+        if (revert[static_cast<std::size_t>(i)]) {
+          moved[static_cast<std::size_t>(i)] = fine.positions[nvc + i];
+          kind[static_cast<std::size_t>(i)] = kKept;
+        }
+    }
+  }
+  DisplaceReport rep;
+  for (Index i = 0; i < nnew; ++i) {
+    const std::size_t s = static_cast<std::size_t>(i);
+    rep.max_move = std::max(rep.max_move, distance(moved[s], fine.positions[nvc + i]));
+    fine.positions[nvc + i] = moved[s];
+    switch (kind[s]) {
+      case kRay: ++rep.ray_hits; break;
+      case kClosest: ++rep.closest; break;
+      case kBoundary: ++rep.boundary; break;
+      case kCrease: ++rep.crease; break;
+      default: ++rep.kept; break;
+    }
+  }
+  if (report) *report = rep;
+  // The fine crease halfedges: the two halves of each coarse crease edge (corner child i runs
+  // v_i -> m_i on its halfedge 0; corner child i+1 runs m_i -> v_{i+1} on its halfedge 2).
+  std::vector<char> fine_crease(static_cast<std::size_t>(3 * fine.num_faces()), 0);
+  if (!coarse_crease.empty())
+    for (Index f = 0; f < nfc; ++f)
+      for (int i = 0; i < 3; ++i) {
+        if (!coarse_crease[static_cast<std::size_t>(3 * f + i)]) continue;
+        fine_crease[static_cast<std::size_t>(3 * child_corner(f, i))] = 1;
+        fine_crease[static_cast<std::size_t>(3 * child_corner(f, (i + 1) % 3) + 2)] = 1;
+      }
+  return fine_crease;
+}
+
+Index SurfaceReference::flipped_faces(const TriMesh& result) const {
+  const Index nf = result.num_faces();
+  Index flipped = 0;
+  #pragma omp parallel for schedule(static) reduction(+ : flipped)
+  for (Index f = 0; f < nf; ++f) {
+    const Vec3 n = face_normal(result, f);
+    Vec3 n_in;
+    impl_->closest(face_centroid(result, f), &n_in);
+    if (!(dot(n, n_in) > 0)) ++flipped;
+  }
+  return flipped;
+}
+
+Fidelity measure_fidelity(const SurfaceReference& reference, const TriMesh& result, const FidelityOptions& opts) {
+  const TriangleSet r(result);
+  return fidelity_between(reference.impl_->faces, r, reference.diagonal(), opts);
+}
+
+Fidelity measure_fidelity(const TriMesh& input, const TriMesh& result, const FidelityOptions& opts) {
+  const TriangleSet a(input), b(result);
+  return fidelity_between(a, b, bbox_diagonal(input), opts);
+}
+
+SurfaceFit measure_surface_fit(const SurfaceReference& reference, const TriMesh& finest, const FidelityOptions& opts) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SurfaceFit fit;
+  fit.faces = finest.num_faces();
+  double min_angle = 180;
+  const Index nf = finest.num_faces();
+  #pragma omp parallel for schedule(static) reduction(min : min_angle)
+  for (Index f = 0; f < nf; ++f) {
+    const auto& t = finest.faces[f];
+    const Vec3 &a = finest.positions[t[0]], &b = finest.positions[t[1]], &c = finest.positions[t[2]];
+    min_angle = std::min({min_angle, corner_angle_deg(a, b, c), corner_angle_deg(b, c, a), corner_angle_deg(c, a, b)});
+  }
+  fit.min_angle_deg = nf ? min_angle : 0;
+  fit.flipped_faces = reference.flipped_faces(finest);
+  fit.fidelity = measure_fidelity(reference, finest, opts);
+  fit.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return fit;
+}
+
+}  // namespace surftex

@@ -1,0 +1,124 @@
+// Prints how faithful the finest level of a surface hierarchy is to its input, with and without
+// the displacement (the tables of docs/remeshing.md). Not a test: build the target
+// displace_stats and run it, e.g.
+//   build/tests/displace_stats 50000 4
+// Arguments: finest faces (default 50000) and levels K (default 4); SURFTEX_MESHES="bunny sphere"
+// picks meshes (default: every mesh of data/meshes); SURFTEX_DUMP=DIR writes each displaced
+// finest level as an OBJ there.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "surftex/core/error.h"
+#include "surftex/hierarchy/face_hierarchy.h"
+#include "surftex/mesh/displace.h"
+#include "surftex/mesh/io.h"
+#include "surftex/mesh/remesh.h"
+#include "surftex/render/render.h"
+#include "surftex/image/image.h"
+
+using namespace surftex;
+
+int main(int argc, char** argv) {
+  const long finest = argc > 1 ? std::atol(argv[1]) : 50000;
+  const int K = argc > 2 ? std::atoi(argv[2]) : 4;
+  std::vector<std::string> meshes = {"bunny", "elephant", "torus_knot", "mech_holes", "sphere", "teapot_unclean"};
+  if (const char* env = std::getenv("SURFTEX_MESHES")) {
+    meshes.clear();
+    std::istringstream ss(env);
+    for (std::string s; ss >> s;) meshes.push_back(s);
+  }
+  std::printf("| mesh | base faces | finest faces | levels | mean %% | max %% | input->result max %% | result->input max %% | flipped | min angle | ray / closest / boundary / crease / kept | s |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (const std::string& name : meshes) {
+    try {
+      const TriMesh input = load_mesh(std::string(SURFTEX_REPO_DATA) + "/meshes/" + name + ".obj");
+      RemeshOptions ro;
+      ro.target_faces = base_target_faces(finest, K);
+      const TriMesh base = remesh_to_base(input, ro);
+      SurfaceReferenceOptions so;
+      if (const char* v = std::getenv("SURFTEX_RAY_FACTOR")) so.max_ray_factor = std::atof(v);
+      const SurfaceReference ref(input, so);
+      RemeshReport rr;
+      remesh_to_base(input, ro, &rr);
+      const Connectivity bc(base);
+      Index base_creases = 0;
+      for (char c : ref.crease_halfedges(base, bc)) base_creases += c;
+      std::fprintf(stderr, "%s: %d input crease edges, %d kept by the remesher, %d base crease edges\n", name.c_str(),
+                   ref.crease_edges(), rr.crease_edges, base_creases / 2);
+      for (bool displaced : {false, true}) {
+        const auto t0 = std::chrono::steady_clock::now();
+        HierarchyOptions ho;
+        std::vector<DisplaceReport> reports;
+        if (displaced) {
+          ho.reference = &ref;
+          ho.reports = &reports;
+        }
+        const FaceHierarchy H = FaceHierarchy::from_base(base, K, SubdivisionRule::kButterfly, ho);
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const SurfaceFit fit = measure_surface_fit(ref, H.finest().mesh);
+        if (std::getenv("SURFTEX_DEBUG") && displaced) {
+          const TriMesh& fm = H.finest().mesh;
+          double worst = 0;
+          Index wf = 0;
+          for (Index f = 0; f < fm.num_faces(); ++f) {
+            const Vec3 c = face_centroid(fm, f);
+            const double d = distance(ref.closest_point(c), c);
+            if (d > worst) worst = d, wf = f;
+          }
+          const auto& t = fm.faces[wf];
+          std::fprintf(stderr, "  worst centroid %.3f %% at face %d (%g %g %g), vertices %d %d %d, edges %.4g %.4g %.4g\n",
+                       100 * worst / ref.diagonal(), wf, face_centroid(fm, wf).x, face_centroid(fm, wf).y,
+                       face_centroid(fm, wf).z, t[0], t[1], t[2], distance(fm.positions[t[0]], fm.positions[t[1]]),
+                       distance(fm.positions[t[1]], fm.positions[t[2]]), distance(fm.positions[t[2]], fm.positions[t[0]]));
+          for (std::size_t k = 0; k < reports.size(); ++k)
+            std::fprintf(stderr, "  level %zu: max move %.3f %%, %d closest\n", k + 1, 100 * reports[k].max_move / ref.diagonal(), reports[k].closest);
+        }
+        DisplaceReport sum;
+        for (const DisplaceReport& r : reports) {
+          sum.ray_hits += r.ray_hits;
+          sum.closest += r.closest;
+          sum.boundary += r.boundary;
+          sum.crease += r.crease;
+          sum.kept += r.kept;
+        }
+        char counts[128] = "-";
+        if (displaced) std::snprintf(counts, sizeof counts, "%d / %d / %d / %d / %d", sum.ray_hits, sum.closest, sum.boundary, sum.crease, sum.kept);
+        std::printf("| %s%s | %d | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %.2f | %s | %.2f |\n", name.c_str(),
+                    displaced ? "" : " (not displaced)", base.num_faces(), fit.faces, K, fit.fidelity.mean_pct,
+                    fit.fidelity.max_pct, fit.fidelity.input_to_result_max_pct, fit.fidelity.result_to_input_max_pct,
+                    fit.flipped_faces, fit.min_angle_deg, counts, secs);
+        std::fflush(stdout);
+        if (const char* dir = std::getenv("SURFTEX_RENDER")) {
+          // Faces coloured by their centroid's distance to the input: white 0, red >= 0.5 % of the diagonal.
+          const TriMesh& fm = H.finest().mesh;
+          FaceSignal col(fm.num_faces());
+          for (Index f = 0; f < fm.num_faces(); ++f) {
+            const Vec3 c = face_centroid(fm, f);
+            const float t = static_cast<float>(std::min(1.0, distance(ref.closest_point(c), c) / (0.005 * ref.diagonal())));
+            col[f] = {1.0f, 1.0f - t, 1.0f - t};
+          }
+          for (double az : {35.0, 215.0}) {
+            RenderOptions opt;
+            opt.azimuth_deg = az;
+            opt.width = opt.height = 800;
+            save_png(render_preview(fm, col, opt), std::string(dir) + "/" + name + (displaced ? "_d" : "_p") + "_" +
+                                                        std::to_string(static_cast<int>(az)) + ".png");
+          }
+        }
+        if (const char* dump = std::getenv("SURFTEX_DUMP"); dump && displaced) {
+          std::ofstream out(std::string(dump) + "/" + name + "_" + std::to_string(finest) + ".obj");
+          for (const Vec3& p : H.finest().mesh.positions) out << "v " << p.x << " " << p.y << " " << p.z << "\n";
+          for (const auto& f : H.finest().mesh.faces) out << "f " << f[0] + 1 << " " << f[1] + 1 << " " << f[2] + 1 << "\n";
+        }
+      }
+    } catch (const Error& e) {
+      std::printf("| %s | error: %s |\n", name.c_str(), e.what());
+    }
+  }
+  return 0;
+}
