@@ -4,8 +4,12 @@
 //   build/tests/displace_stats 50000 4
 // Arguments: finest faces (default 50000) and levels K (default 4); SURFTEX_MESHES="bunny sphere"
 // picks meshes (default: every mesh of data/meshes); SURFTEX_DUMP=DIR writes each displaced
-// finest level as an OBJ there.
+// finest level as an OBJ there; SURFTEX_RENDER=DIR renders both finest levels with faces coloured
+// by their distance to the input (red: >= 0.5 % of the diagonal); SURFTEX_RAY_FACTOR sets
+// SurfaceReferenceOptions::max_ray_factor; SURFTEX_DEBUG=1 prints the worst face and thinnest
+// triangle of each displaced level to stderr.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -75,6 +79,24 @@ int main(int argc, char** argv) {
                        100 * worst / ref.diagonal(), wf, face_centroid(fm, wf).x, face_centroid(fm, wf).y,
                        face_centroid(fm, wf).z, t[0], t[1], t[2], distance(fm.positions[t[0]], fm.positions[t[1]]),
                        distance(fm.positions[t[1]], fm.positions[t[2]]), distance(fm.positions[t[2]], fm.positions[t[0]]));
+          {
+            double amin = 180;
+            Index af = 0;
+            for (Index f = 0; f < fm.num_faces(); ++f) {
+              const auto& t = fm.faces[f];
+              for (int i = 0; i < 3; ++i) {
+                const Vec3 u = fm.positions[t[(i + 1) % 3]] - fm.positions[t[i]], w = fm.positions[t[(i + 2) % 3]] - fm.positions[t[i]];
+                const double a = std::atan2(norm(cross(u, w)), dot(u, w)) * 180 / 3.14159265358979;
+                if (a < amin) amin = a, af = f;
+              }
+            }
+            const Connectivity fc(fm);
+            const auto& t = fm.faces[af];
+            auto lvl = [&](Index v) { for (int k = 0; k < H.num_levels(); ++k) if (v < H.level(k).mesh.num_vertices()) return k; return -1; };
+            std::fprintf(stderr, "  min angle %.3g at face %d: vertices %d (L%d, b%d) %d (L%d, b%d) %d (L%d, b%d), edges %.3g %.3g %.3g\n", amin, af,
+                         t[0], lvl(t[0]), (int)fc.is_boundary_vertex(t[0]), t[1], lvl(t[1]), (int)fc.is_boundary_vertex(t[1]), t[2], lvl(t[2]), (int)fc.is_boundary_vertex(t[2]),
+                         distance(fm.positions[t[0]], fm.positions[t[1]]), distance(fm.positions[t[1]], fm.positions[t[2]]), distance(fm.positions[t[2]], fm.positions[t[0]]));
+          }
           for (std::size_t k = 0; k < reports.size(); ++k)
             std::fprintf(stderr, "  level %zu: max move %.3f %%, %d closest\n", k + 1, 100 * reports[k].max_move / ref.diagonal(), reports[k].closest);
         }
