@@ -24,6 +24,10 @@ surftex_test(test_pyramid test_pyramid.cpp)
 add_executable(remesh_stats remesh_stats.cpp)
 target_link_libraries(remesh_stats PRIVATE surftex)
 target_compile_definitions(remesh_stats PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
+# Not a test: prints the fidelity table of docs/remeshing.md (displaced and plain hierarchies).
+add_executable(displace_stats displace_stats.cpp)
+target_link_libraries(displace_stats PRIVATE surftex)
+target_compile_definitions(displace_stats PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
 surftex_test(test_mesh_io test_mesh_io.cpp)
 # The test writes its format copies with independent writers: assimp's exporters, CGAL's PLY/OFF.
 target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
@@ -56,3 +60,6 @@ target_link_libraries(test_bake PRIVATE assimp::assimp)  # an independent reader
 # node (glTF validator) and headless Chromium (viewer page): skipped, with the reason, without them.
 surftex_test(test_web test_web.cpp)
 add_dependencies(test_web surftex_cli)
+surftex_test(test_displace test_displace.cpp)
+target_link_libraries(test_displace PRIVATE nlohmann_json::nlohmann_json)
+add_dependencies(test_displace surftex_cli)

@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "surftex/core/error.h"
+#include "surftex/mesh/mesh_stats.h"
 
 namespace surftex {
 
@@ -23,6 +24,7 @@ std::string to_json(const SynthStats& s) {
   j["passes"] = s.passes;
   j["sample"] = {{"path", s.sample.path}, {"width", s.sample.width}, {"height", s.sample.height}, {"used_px", s.sample.used_px}};
   if (s.mesh) j["mesh"] = *s.mesh; else j["plane"] = s.plane;
+  if (s.finest) j["finest"] = nlohmann::ordered_json::parse(surface_fit_json(*s.finest));
   nlohmann::ordered_json reuse = nlohmann::ordered_json::array();
   for (const LevelReuse& r : s.reuse)
     reuse.push_back({{"level", r.level}, {"max", r.max}, {"mean", r.mean}, {"never_used", r.never_used}});
@@ -81,6 +83,20 @@ SynthStats parse_synth_stats(const std::string& text) {
     }
     if (j.contains("mesh")) s.mesh = j["mesh"].get<std::string>();
     get("plane", s.plane);
+    if (j.contains("finest") && j["finest"].is_object()) {
+      const auto& f = j["finest"];
+      SurfaceFit x;
+      x.faces = f.value("faces", Index(0));
+      x.min_angle_deg = f.value("min_angle_deg", 0.0);
+      x.flipped_faces = f.value("flipped_faces", Index(0));
+      if (f.contains("fidelity") && f["fidelity"].is_object()) {
+        const auto& d = f["fidelity"];
+        x.fidelity = {d.value("mean_pct", 0.0), d.value("max_pct", 0.0), d.value("input_to_result_max_pct", 0.0),
+                      d.value("result_to_input_max_pct", 0.0)};
+      }
+      x.seconds = f.value("seconds", 0.0);
+      s.finest = x;
+    }
     for (const auto& r : j["reuse"])
       s.reuse.push_back({r.at("level").get<int>(), r.at("max").get<double>(), r.at("mean").get<double>(),
                          r.at("never_used").get<double>()});

@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "surftex/mesh/displace.h"
+
 namespace surftex {
 
 /// Reuse of the analysis faces at one level: the largest and mean count, and the share of
@@ -54,6 +56,9 @@ struct SynthStats {
     double seconds_bake = 0;
   };
   std::optional<Texture> texture;
+  /// Mesh runs with --stats: the finest level against the input surface (two-sided fidelity,
+  /// minimum angle, flipped faces; mesh/displace.h).
+  std::optional<SurfaceFit> finest;
   std::vector<std::string> warnings;
 };
 

@@ -5,6 +5,7 @@
 #include "surftex/core/error.h"
 #include "surftex/core/limits.h"
 #include "surftex/hierarchy/base_stats.h"
+#include "surftex/hierarchy/face_hierarchy.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
 #include "surftex/mesh/units.h"
@@ -42,14 +43,26 @@ InfoReport run_info_job(const InfoJob& job) {
     const int unit = unit_exponent(scaled);
     scale_by_power_of_two(scaled, -unit);
     TriMesh base = remesh_to_base(scaled, ro);
-    scale_by_power_of_two(base, unit);
-    rep.remeshed = compute_base_stats(base);
+    TriMesh base_in_units = base;
+    scale_by_power_of_two(base_in_units, unit);
+    rep.remeshed = compute_base_stats(base_in_units);
     rep.remeshed->seconds = seconds_since(t0);
+    // The finest level of the hierarchy the synthesis would texture, displaced onto the input
+    // (in the working units: the figures are relative to the input's diagonal).
+    const SurfaceReference reference(scaled);
+    HierarchyOptions ho;
+    ho.reference = &reference;
+    const FaceHierarchy H = FaceHierarchy::from_base(std::move(base), job.levels, SubdivisionRule::kButterfly, ho);
+    rep.finest = measure_surface_fit(reference, H.finest().mesh);
   }
   return rep;
 }
 
-std::string to_json(const InfoReport& r) { return info_json(r.input, r.remeshed ? &*r.remeshed : nullptr) + "\n"; }
-std::string to_text(const InfoReport& r) { return info_text(r.input, r.remeshed ? &*r.remeshed : nullptr); }
+std::string to_json(const InfoReport& r) {
+  return info_json(r.input, r.remeshed ? &*r.remeshed : nullptr, 2, r.finest ? &*r.finest : nullptr) + "\n";
+}
+std::string to_text(const InfoReport& r) {
+  return info_text(r.input, r.remeshed ? &*r.remeshed : nullptr, r.finest ? &*r.finest : nullptr);
+}
 
 }  // namespace surftex

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "surftex/core/limits.h"
+#include "surftex/mesh/displace.h"
 #include "surftex/mesh/mesh_stats.h"
 
 namespace surftex {
@@ -22,6 +23,9 @@ struct InfoJob {
 struct InfoReport {
   MeshStats input;
   std::optional<MeshStats> remeshed;  ///< the base G_0, when faces > 0
+  /// The finest level of the hierarchy synth would texture (displaced onto the input),
+  /// against the input: fidelity, minimum angle, flipped faces. When faces > 0.
+  std::optional<SurfaceFit> finest;
 };
 
 /// \throw InvalidArgument a missing path or numbers out of range (one-line message).

@@ -19,6 +19,7 @@
 #include "surftex/image/image.h"
 #include "surftex/mesh/export.h"
 #include "surftex/mesh/io.h"
+#include "surftex/mesh/mesh_stats.h"
 #include "surftex/mesh/remesh.h"
 #include "surftex/mesh/units.h"
 #include "surftex/render/render.h"
@@ -175,12 +176,16 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   stage("remesh");
   t0 = std::chrono::steady_clock::now();
   FaceHierarchy target;
+  std::optional<SurfaceReference> reference;  // the input surface, which every level samples
   if (job.mesh) {
     const std::int64_t finest = job.faces ? *job.faces : job.scale ? scale_faces : kDefaultFaces;
     RemeshOptions ro;
     ro.target_faces = base_target_faces(finest, K);
     TriMesh base = remesh_to_base(surface, ro);
-    target = FaceHierarchy::from_base(std::move(base), K, SubdivisionRule::kButterfly);
+    reference.emplace(surface);
+    HierarchyOptions ho;
+    ho.reference = &*reference;
+    target = FaceHierarchy::from_base(std::move(base), K, SubdivisionRule::kButterfly, ho);
     if (target.base_colour_conflicts() > 0)
       warn("the remeshed base has " + std::to_string(target.base_colour_conflicts()) +
            " two-colouring conflicts (odd-valence vertices); their faces get an approximate pyramid");
@@ -312,6 +317,9 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   st.sample = {job.sample, raw.width, raw.height, sample.width};
   st.mesh = job.mesh;
   st.plane = job.plane.value_or(0);
+  // The finest level against the input surface (mesh/displace.h), measured only for the stats
+  // (both in the working units; the figures are relative to the input's diagonal).
+  if (reference && job.stats) st.finest = measure_surface_fit(*reference, target.finest().mesh);
   for (int k = 0; k < K; ++k) {
     const auto& c = R.levels[k].counts;
     if (c.empty()) continue;
