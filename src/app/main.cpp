@@ -2,6 +2,7 @@
 // (src/surftex/pipeline/job.h, info.h, eval/evaluate.h). The only translation unit that
 // includes CLI11. It checks no ranges: the library validates every number once
 // (core/limits.h) and its message is printed as it is.
+#include <cmath>
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -124,6 +125,12 @@ int main(int argc, char** argv) {
   synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
+  std::string direction;
+  int symmetry = 1;
+  auto* o_symmetry = synth->add_option("--symmetry", symmetry, "with --direction: the sample's rotational symmetry, 1, 2, 4 or 6");
+  synth->add_option("--direction", direction,
+                    "orient the texture: x, y or z (a world axis on the surface), DEG (planes: the sample's "
+                    "rightward axis turned DEG degrees counter-clockwise) or a JSON FILE of {point, vector}");
   synth->add_option("--out", job.outputs, "output file(s): .ply, .glb, .png (repeatable)")->required();
   std::string stats;
   synth->add_option("--stats", stats, "write run statistics as JSON");
@@ -153,6 +160,9 @@ int main(int argc, char** argv) {
   eval->add_option("--neighbourhood", eval_nsizes, "faces per neighbourhood, as given to synth");
   eval->add_option("--queries", ejob.options.max_queries, "neighbourhood error: at most N result faces per level (0: all)")
       ->capture_default_str();
+  double eval_direction = 0;
+  auto* o_eval_direction = eval->add_option("--direction", eval_direction,
+                                            "planar results: the --direction DEG of the run (orientation error against it)");
   eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->capture_default_str();
   eval->add_flag("--json", eval_json, "print JSON");
 
@@ -183,6 +193,8 @@ int main(int argc, char** argv) {
       job.neighbourhood_sizes = nsizes;
       job.synthesis.method = surftex::parse_method(method);
       job.synthesis.search = surftex::parse_search_kind(search);
+      if (!direction.empty()) job.synthesis.direction = surftex::parse_direction(direction, symmetry);
+      else if (o_symmetry->count()) throw surftex::InvalidArgument("--symmetry applies with --direction");
       return run_synth(job, quiet);
     }
     if (info->parsed()) {
@@ -193,6 +205,10 @@ int main(int argc, char** argv) {
       if (!eval_stats.empty()) ejob.stats = eval_stats;
       if (o_eval_levels->count()) ejob.levels = eval_levels;
       ejob.neighbourhood_sizes = eval_nsizes;
+      if (o_eval_direction->count()) {
+        if (!std::isfinite(eval_direction)) throw surftex::InvalidArgument("eval --direction must be a finite number of degrees");
+        ejob.options.direction_deg = eval_direction;
+      }
       return run_eval(ejob, eval_json);
     }
   } catch (const surftex::Error& e) {

@@ -154,6 +154,7 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
     rep.histogram_w1 = 255.0 * histogram_w1(result.image.pixels, {}, sample_px, {});
     rep.elements = element_size_error(ex.image(), result.image);
     rep.element_size_error = rep.elements.error;
+    rep.orientation = compare_orientation(result.image, ex.image(), options.direction_deg);
   } else {
     rep.histogram_w1 = 255.0 * histogram_w1(rv, rw, sample_px, {});
   }
@@ -247,6 +248,13 @@ std::string eval_json(const EvalReport& r) {
   j["histogram_w1_grid"] = r.histogram_w1_grid;
   j["sample_grid_w1"] = r.sample_grid_w1;
   j["element_size_error"] = r.element_size_error;
+  if (r.orientation) {
+    const OrientationReport& o = *r.orientation;
+    j["orientation"] = {{"angle_deg_result", o.angle_deg_result}, {"angle_deg_sample", o.angle_deg_sample},
+                        {"angle_error_deg", o.angle_error_deg},   {"coherence_result", o.coherence_result},
+                        {"coherence_sample", o.coherence_sample}, {"coherence_ratio", o.coherence_ratio}};
+    if (o.asked_deg) j["orientation"]["asked_deg"] = *o.asked_deg;
+  }
   if (!std::isnan(r.element_size_error))
     j["element_sizes"] = {{"threshold", r.elements.threshold},
                           {"sample", {{"bright", r.elements.sample.bright}, {"dark", r.elements.sample.dark}}},
@@ -298,6 +306,10 @@ std::string eval_text(const EvalReport& r) {
   };
   add("histogram W1 (0-255)        %8.3f   (against the sample's pixels; %.3f grid to grid; the grid round trip alone %.3f)\n",
       r.histogram_w1, r.histogram_w1_grid, r.sample_grid_w1);
+  if (r.orientation)
+    add("orientation                 %8.2f   (degrees off; stripes at %.1f / %.1f result / sample; coherence %.2f / %.2f, ratio %.2f)\n",
+        r.orientation->angle_error_deg, r.orientation->angle_deg_result, r.orientation->angle_deg_sample,
+        r.orientation->coherence_result, r.orientation->coherence_sample, r.orientation->coherence_ratio);
   if (!std::isnan(r.element_size_error))
     add("element-size error          %8.3f   (log2 sizes, bright %.2f / %.2f, dark %.2f / %.2f result / sample)\n",
         r.element_size_error, r.elements.result.bright, r.elements.sample.bright, r.elements.result.dark,

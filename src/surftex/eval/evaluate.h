@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "surftex/eval/elements.h"
+#include "surftex/eval/orientation.h"
 #include "surftex/eval/result.h"
 #include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
@@ -24,6 +25,9 @@ struct EvalOptions {
   /// over the faces with a complete neighbourhood in index order (0: all of them).
   std::int64_t max_queries = 0;
   SearchKind search = SearchKind::kExact;
+  /// Image results: the --direction DEG the result was asked for (the orientation error is
+  /// measured against the sample's angle turned by it; none: against the sample's own).
+  std::optional<double> direction_deg;
 };
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -57,6 +61,8 @@ struct EvalReport {
   /// Image results only (NaN for meshes): the element-size error (eval/elements.h).
   double element_size_error = kNaN;
   ElementReport elements;
+  /// Image results only: structure-tensor orientation of result and sample (eval/orientation.h).
+  std::optional<OrientationReport> orientation;
   double histogram_emd_rgb = kNaN;  ///< 0-255 units
   int emd_bins = 0;
   std::int64_t emd_bins_result = 0, emd_bins_sample = 0;  ///< non-empty bins

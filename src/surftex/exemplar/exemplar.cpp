@@ -9,6 +9,16 @@
 
 namespace surftex {
 
+namespace {
+// The point of the unturned sample that grid point p of a grid turned by psi degrees shows:
+// c + R(-psi) (p - c), c the sample's centre.
+Vec3 turned_back(double psi, double m, const Vec3& p) {
+  const double a = -psi * 3.14159265358979323846 / 180.0, ca = std::cos(a), sa = std::sin(a);
+  const double h = m / 2.0;
+  return {h + ca * (p.x - h) - sa * (p.y - h), h + sa * (p.x - h) + ca * (p.y - h), 0.0};
+}
+}  // namespace
+
 int smallest_valid_sample_size(int levels) { return kMinBaseRows << (levels - 1); }
 
 std::vector<int> resolve_neighbourhood_sizes(const std::vector<int>& sizes, int levels) {
@@ -79,8 +89,41 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
   grid_ = FaceHierarchy::planar_grid(sample.width / unit, -side0, 0.0, m + side0, m, K);
   ops_ = std::make_unique<PyramidOps>(grid_);
   const HierarchyLevel& fine = grid_.finest();
-  pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(sample, fine)));
-  if (options.rotated_grid) pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(rotate90(sample), fine)));
+  // valid[g][k][f]: face f of level k maps back onto the sample (turned grids only; the
+  // isotropic pair covers the whole image).
+  std::vector<std::vector<std::vector<char>>> valid;
+  if (options.grid_angles.empty()) {
+    pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(sample, fine)));
+    angles_.push_back(0.0);
+    if (options.rotated_grid) {
+      pyramids_.push_back(laplacian_analysis(*ops_, sample_image_onto_level(rotate90(sample), fine)));
+      angles_.push_back(90.0);
+    }
+  } else {
+    turned_ = true;
+    // The sample turned by psi about its centre: grid point p takes the sample's value at
+    // c + R(-psi) (p - c) (geometry y up, so counter-clockwise as seen in the image), bilinear.
+    for (double psi : options.grid_angles) {
+      if (!std::isfinite(psi)) throw InvalidArgument("grid angles must be finite");
+      auto back = [&](const Vec3& p) { return turned_back(psi, m, p); };
+      FaceSignal s(fine.num_faces());
+      for (Index f = 0; f < fine.num_faces(); ++f) {
+        const Vec3 q = back(fine.centroid[f]);
+        s[f] = sample_bilinear(sample, q.x, m - q.y);
+      }
+      pyramids_.push_back(laplacian_analysis(*ops_, s));
+      angles_.push_back(psi);
+      auto& vg = valid.emplace_back(K);
+      for (int k = 0; k < K; ++k) {
+        const HierarchyLevel& L = grid_.level(k);
+        vg[k].resize(L.num_faces());
+        for (Index f = 0; f < L.num_faces(); ++f) {
+          const Vec3 q = back(L.centroid[f]);
+          vg[k][f] = q.x >= 0.0 && q.x <= m && q.y >= 0.0 && q.y <= m;
+        }
+      }
+    }
+  }
 
   nbhd_.resize(K);
   cands_.resize(K);
@@ -103,7 +146,14 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
       if (std::all_of(nb, nb + nbhd_[k].size, on_image)) usable.push_back(f);
     }
     for (int g = 0; g < num_grids(); ++g)
-      for (Index f : usable) cs.refs.push_back({g, f});
+      for (Index f : usable) {
+        if (!valid.empty()) {
+          const std::vector<char>& v = valid[g][k];
+          const Index* nb = nbhd_[k].of(f);
+          if (!v[f] || !std::all_of(nb, nb + nbhd_[k].size, [&](Index x) { return v[x] != 0; })) continue;
+        }
+        cs.refs.push_back({g, f});
+      }
     if (cs.refs.empty())
       throw InvalidArgument("the sample grid has no complete neighbourhood at level " + std::to_string(k) +
                             ": use a larger sample or fewer levels");
@@ -125,7 +175,12 @@ std::vector<RGB> Exemplar::face_values(int k) const {
   for (int g = 0; g < num_grids(); ++g)
     for (Index f = 0; f < L.num_faces(); ++f) {
       const Vec3& c = L.centroid[f];
-      if (c.x >= 0.0 && c.x <= m && c.y >= 0.0 && c.y <= m) out.push_back(pyramids_[g].G[k][f]);
+      if (!(c.x >= 0.0 && c.x <= m && c.y >= 0.0 && c.y <= m)) continue;
+      if (turned_) {  // a turned grid's corners hold no sample
+        const Vec3 q = turned_back(angles_[g], m, c);
+        if (!(q.x >= 0.0 && q.x <= m && q.y >= 0.0 && q.y <= m)) continue;
+      }
+      out.push_back(pyramids_[g].G[k][f]);
     }
   return out;
 }

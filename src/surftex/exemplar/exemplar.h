@@ -51,6 +51,11 @@ struct ExemplarOptions {
   std::vector<int> neighbourhood_sizes;
   /// Use the image turned by 90 degrees as a second grid (section 4.6: "doubles the sample").
   bool rotated_grid = true;
+  /// Oriented synthesis (docs/direction.md): when not empty, one grid per angle (degrees,
+  /// counter-clockwise as seen in the image) holding the sample turned by that angle, in place
+  /// of the two grids above. A turned sample leaves the grid's corners undefined: only faces
+  /// whose neighbourhood centroids all map back onto the sample are candidates.
+  std::vector<double> grid_angles;
 };
 
 /// Neighbourhood sizes for K levels: the given ones, or the paper's default (12, 36, 36, ...).
@@ -70,6 +75,10 @@ class Exemplar {
   const Neighbourhoods& neighbourhoods(int k) const { return nbhd_[k]; }
   const CandidateSet& candidates(int k) const { return cands_[k]; }
   const std::vector<int>& neighbourhood_sizes() const { return sizes_; }
+  /// The angle (degrees, counter-clockwise) by which grid g holds the sample turned: the
+  /// sample's rightward axis points that way in the grid's plane. Grid 1 of the isotropic pair
+  /// (rotate90) is 90.
+  double grid_angle(int g) const { return angles_[g]; }
 
   /// The sample as given to the constructor.
   const Image& image() const { return image_; }
@@ -88,6 +97,8 @@ class Exemplar {
   FaceHierarchy grid_;
   std::unique_ptr<PyramidOps> ops_;
   std::vector<LaplacianPyramid> pyramids_;
+  std::vector<double> angles_;
+  bool turned_ = false;  // grids from ExemplarOptions::grid_angles
   std::vector<Neighbourhoods> nbhd_;
   std::vector<CandidateSet> cands_;
 };

@@ -80,6 +80,15 @@ void validate(const SynthJob& job) {
     check_writable(*job.stats);
   }
   resolve_neighbourhood_sizes(job.neighbourhood_sizes, job.levels);
+  const DirectionSpec& d = job.synthesis.direction;
+  if (d.enabled()) {
+    check_symmetry(d.symmetry);
+    if (d.kind == DirectionKind::kAngle && !job.plane)
+      throw InvalidArgument("--direction DEG applies to --plane N; on a mesh use x, y, z or a FILE of vectors");
+    const Method m = job.synthesis.method;
+    if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement)
+      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) + ")");
+  }
 }
 
 SynthJobReport run_synth_job(const SynthJob& job) {
@@ -117,6 +126,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   ExemplarOptions eo;
   eo.levels = K;
   eo.neighbourhood_sizes = job.neighbourhood_sizes;
+  if (job.synthesis.direction.enabled()) eo.grid_angles = direction_grid_angles(job.synthesis.direction);
   struct Analysis {
     std::unique_ptr<Exemplar> ex;
     PreparedSearches searches;
@@ -131,7 +141,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     Analysis a;
     a.ex = std::make_unique<Exemplar>(sample, eo);
     if (job.synthesis.method != Method::kTriplanar)  // (triplanar mapping searches nothing)
-      a.searches = prepare_searches(*a.ex, job.synthesis.search);
+      a.searches = prepare_searches(*a.ex, job.synthesis.search, job.synthesis.direction.enabled());
     a.seconds = seconds_since(t);
     return a;
   });
@@ -166,7 +176,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
   const SynthesisResult R =
-      synthesize(ex, target, target_ops, job.synthesis, A.searches.level.empty() ? nullptr : &A.searches);
+      synthesize(ex, target, target_ops, job.synthesis, A.searches.level.empty() && A.searches.oriented.empty() ? nullptr : &A.searches);
   st.seconds.synthesis = seconds_since(t0);
 
   st.levels = K;

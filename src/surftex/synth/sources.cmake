@@ -6,4 +6,6 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/search_exact.cpp
   src/surftex/synth/search_approx.cpp
   src/surftex/synth/coherence.cpp
+  src/surftex/synth/direction_field.cpp
+  src/surftex/synth/oriented_search.cpp
 )

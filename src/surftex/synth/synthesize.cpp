@@ -230,12 +230,26 @@ SynthesisResult triplanar(const Exemplar& ex, const FaceHierarchy& target, const
 
 }  // namespace
 
-PreparedSearches prepare_searches(const Exemplar& ex, SearchKind kind) {
+PreparedSearches prepare_searches(const Exemplar& ex, SearchKind kind, bool oriented) {
   PreparedSearches p;
   p.exemplar = &ex;
   p.kind = kind;
-  for (int k = 0; k < ex.num_levels(); ++k) p.level.push_back(make_search(kind, ex.candidates(k)));
+  for (int k = 0; k < ex.num_levels(); ++k) {
+    if (oriented) p.oriented.push_back(std::make_unique<OrientedCandidates>(ex, k, kind));
+    else p.level.push_back(make_search(kind, ex.candidates(k)));
+  }
   return p;
+}
+
+std::vector<double> direction_grid_angles(const DirectionSpec& spec) {
+  // Every analysis face of a grid turned by psi offers the orientations psi + 60 i (the
+  // lattice's up and down triangles and the three rotations), so grids psi, psi + 15,
+  // psi + 30, psi + 45 offer every 15 degrees. A plane's one angle: grids that all offer it
+  // exactly (psi = angle + 60 i), four resamplings of the sample in that orientation.
+  std::vector<double> a;
+  for (int i = 0; i < 4; ++i)
+    a.push_back(spec.kind == DirectionKind::kAngle ? std::fmod(spec.angle_deg + 60.0 * i, 360.0) : 15.0 * i);
+  return a;
 }
 
 SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, const PyramidOps& ops,
@@ -244,13 +258,21 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   if (ex.num_levels() != K)
     throw InvalidArgument("the sample has " + std::to_string(ex.num_levels()) + " levels and the surface " +
                           std::to_string(K) + ": they must agree");
+  const bool oriented = opt.direction.enabled();
   if (prepared && (prepared->exemplar != &ex || prepared->kind != opt.search ||
-                   prepared->level.size() != static_cast<std::size_t>(K)))
+                   (oriented ? prepared->oriented.size() : prepared->level.size()) != static_cast<std::size_t>(K)))
     throw InvalidArgument("the prepared searches belong to another sample or search kind");
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
+  DirectionField field;
+  if (oriented) {
+    if (opt.method == Method::kTriplanar || opt.method == Method::kWeiLevoy || opt.method == Method::kNoReplacement)
+      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(opt.method) + ")");
+    if (!(opt.orientation_slack_deg >= 0)) throw InvalidArgument("the orientation slack must be >= 0 degrees");
+    field = compute_direction_field(target, opt.direction);
+  }
   if (opt.method == Method::kTriplanar) return triplanar(ex, target, ops, opt);
 
   Rng rng(opt.seed);
@@ -297,6 +319,19 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       bool two_level;
     };
     std::vector<PassSpec> passes;
+    // Oriented synthesis (oriented_search.h): the level's candidates split by orientation, and
+    // per face the pairs that agree with the field.
+    std::unique_ptr<OrientedCandidates> own_oriented;
+    const OrientedCandidates* oc = nullptr;
+    std::unique_ptr<OrientedSearch> osearch;
+    if (oriented) {
+      oc = prepared ? prepared->oriented[k].get()
+                    : (own_oriented = std::make_unique<OrientedCandidates>(ex, k, opt.search)).get();
+      osearch = std::make_unique<OrientedSearch>(*oc, level, field.angle[k], opt.direction.symmetry,
+                                                 opt.orientation_slack_deg);
+      rec.orientation_error_deg = osearch->mean_error_deg();
+      rec.orientation_pairs = osearch->mean_pairs();
+    }
     CandidateSet two;
     Neighbourhoods N12;
     if (opt.method == Method::kWeiLevoy && k > 0) {
@@ -305,7 +340,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       two = two_level_candidates(ex, k, build_neighbourhoods(al.conn, al.num_faces(), 12));
       passes = {{&two, true}, {&ex.candidates(k), false}};
     } else {
-      for (int p = 0; p < opt.passes; ++p) passes.push_back({&ex.candidates(k), false});
+      for (int p = 0; p < opt.passes; ++p) passes.push_back({oc ? &oc->all() : &ex.candidates(k), false});
     }
     const int np = static_cast<int>(passes.size());
     // The search structure of the level's own candidates: the prepared one if given, else one
@@ -316,7 +351,9 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       const CandidateSet& C = *passes[pi].cands;
       std::unique_ptr<NeighbourSearch> pass_search;  // other candidates (Wei & Levoy's two-level)
       const NeighbourSearch* search = nullptr;
-      if (&C != &ex.candidates(k)) {
+      if (osearch) {
+        search = osearch.get();
+      } else if (&C != &ex.candidates(k)) {
         pass_search = make_search(opt.search, C);
         search = pass_search.get();
       } else if (prepared) {
@@ -330,7 +367,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       // coherent_from_level on; below it (level 0 always: a few thousand faces, which set the
       // large structure) it searches all candidates with its (1 + e) bound.
       std::unique_ptr<CoherenceTable> coherence;
-      if (opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level)
+      if (opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level &&
+          !oriented)
         coherence = std::make_unique<CoherenceTable>(ex, k);
       MatchingPass mp;
       mp.reads = &N;
@@ -340,6 +378,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
         mp.build_query = [&](Index f, Query& q) {
           build_query(N, G, f, q);
           if (coherence) coherence->candidates(N, src, f, q.candidates);
+          if (osearch) OrientedSearch::tag(q, f);
         };
       mp.commit = [&](Index f, const Match& m) {
         const CandidateRef& a = C.refs[m.candidate];

@@ -5,11 +5,14 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "surftex/exemplar/exemplar.h"
+#include "surftex/synth/direction_field.h"
+#include "surftex/synth/oriented_search.h"
 #include "surftex/synth/search.h"
 
 namespace surftex {
@@ -68,12 +71,28 @@ struct SynthesisOptions {
   bool keep_choices = true;
   /// Triplanar only: exponent of the normal blend weights |n_axis|^sharpness.
   double triplanar_sharpness = 4.0;
+  /// Oriented synthesis (docs/direction.md): the direction field's source and the sample's
+  /// symmetry. kNone (the default): isotropic, as the paper. Otherwise the exemplar must have
+  /// been built with ExemplarOptions::grid_angles (direction_grid_angles), and each face only
+  /// matches the (candidate, rotation) pairs whose orientation is within
+  /// `orientation_slack_deg` of the best one the grids offer.
+  DirectionSpec direction;
+  double orientation_slack_deg = 2.0;
 };
+
+/// The grid angles an exemplar needs for oriented synthesis with `spec`: four grids 15 degrees
+/// apart (any direction within 7.5 degrees; the lattice and the three rotations give the rest
+/// of the circle), or for a plane's fixed angle four grids that all hit it exactly.
+std::vector<double> direction_grid_angles(const DirectionSpec& spec);
 
 struct LevelRecord {
   std::vector<std::int64_t> choice;   ///< chosen candidate per synthesis face (last pass)
   std::vector<std::uint32_t> counts;  ///< times each candidate was chosen (last pass)
   std::size_t candidates = 0;         ///< candidates of the last pass
+  /// Oriented synthesis: mean orientation error of the faces' allowed pairs (degrees) and
+  /// mean number of allowed (subset, rotation) pairs per face; NaN when isotropic.
+  double orientation_error_deg = std::numeric_limits<double>::quiet_NaN();
+  double orientation_pairs = std::numeric_limits<double>::quiet_NaN();
   double seconds = 0;
   /// Neighbourhood searches of the level's passes: one per face and pass, plus the
   /// speculative results searched again (PassStats::researched).
@@ -93,8 +112,10 @@ struct PreparedSearches {
   const Exemplar* exemplar = nullptr;
   SearchKind kind = SearchKind::kExact;
   std::vector<std::unique_ptr<NeighbourSearch>> level;  ///< one per level
+  /// Oriented synthesis: the subsets and searches of each level (instead of `level`).
+  std::vector<std::unique_ptr<OrientedCandidates>> oriented;
 };
-PreparedSearches prepare_searches(const Exemplar& exemplar, SearchKind kind);
+PreparedSearches prepare_searches(const Exemplar& exemplar, SearchKind kind, bool oriented = false);
 
 /// Synthesises a texture on `target` (K levels, the exemplar's K) from `exemplar`.
 /// `target_ops` are the pyramid operators of `target`. Deterministic for a given seed.

@@ -1,0 +1,264 @@
+#include "surftex/synth/direction_field.h"
+
+#include <charconv>
+#include <cmath>
+#include <complex>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "surftex/core/error.h"
+
+namespace surftex {
+
+namespace {
+using C = std::complex<double>;
+constexpr double kPi = 3.14159265358979323846;
+
+C unit_or_zero(C z) {
+  const double a = std::abs(z);
+  return a > 1e-12 ? z / a : C{0, 0};
+}
+
+// Per level: the frames and, per halfedge h of face f, the factor that carries an n-direction
+// of the face across h into f's frame, exp(i n (theta_f(E) - theta_g(E))) with E the shared
+// edge (the discrete Levi-Civita connection), 0 on a boundary.
+struct LevelFrames {
+  std::vector<Vec3> e0, e1;
+  std::vector<C> across;
+};
+
+LevelFrames level_frames(const HierarchyLevel& L, int n) {
+  const Index nf = L.num_faces();
+  LevelFrames F;
+  F.e0.resize(nf);
+  F.e1.resize(nf);
+  F.across.assign(static_cast<std::size_t>(3) * nf, C{0, 0});
+  for (Index f = 0; f < nf; ++f) {
+    Vec3 nn;
+    face_frame(L, f, F.e0[f], F.e1[f], nn);
+  }
+  #pragma omp parallel for schedule(static)
+  for (Index f = 0; f < nf; ++f)
+    for (int i = 0; i < 3; ++i) {
+      const Index h = 3 * f + i;
+      const Index g = L.conn.across(h);
+      if (g == kNone) continue;
+      const Vec3 E = L.mesh.positions[L.conn.target(h)] - L.mesh.positions[L.conn.source(h)];
+      const double tf = std::atan2(dot(E, F.e1[f]), dot(E, F.e0[f]));
+      const double tg = std::atan2(dot(E, F.e1[g]), dot(E, F.e0[g]));
+      F.across[h] = std::polar(1.0, n * (tf - tg));
+    }
+  return F;
+}
+
+// Smoothing sweeps (Jacobi, so the result does not depend on the threads): every face takes
+// the unit sum of its data term and its edge neighbours' directions carried into its frame.
+void sweep(const HierarchyLevel& L, const LevelFrames& F, const std::vector<C>& data, double w, int sweeps,
+           std::vector<C>& z) {
+  const Index nf = L.num_faces();
+  std::vector<C> next(z.size());
+  for (int it = 0; it < sweeps; ++it) {
+    #pragma omp parallel for schedule(static)
+    for (Index f = 0; f < nf; ++f) {
+      C s = w * data[f];
+      for (int i = 0; i < 3; ++i) {
+        const Index g = L.conn.across(3 * f + i);
+        if (g != kNone) s += F.across[3 * f + i] * z[g];
+      }
+      next[f] = unit_or_zero(s);
+    }
+    z.swap(next);
+  }
+}
+}  // namespace
+
+void check_symmetry(int s) {
+  if (s != 1 && s != 2 && s != 4 && s != 6)
+    throw InvalidArgument("--symmetry " + std::to_string(s) +
+                          ": the sample's rotational symmetry must be 1, 2, 4 or 6 (wood grain 2, bricks 2 or 4, a hexagonal weave 6)");
+}
+
+DirectionSpec parse_direction(const std::string& arg, int symmetry) {
+  check_symmetry(symmetry);
+  DirectionSpec s;
+  s.symmetry = symmetry;
+  if (arg == "x" || arg == "y" || arg == "z") {
+    s.kind = DirectionKind::kAxis;
+    s.axis = arg[0] - 'x';
+    return s;
+  }
+  double deg = 0;
+  const char* b = arg.data();
+  const char* e = b + arg.size();
+  const auto [ptr, ec] = std::from_chars(b, e, deg);
+  if (!arg.empty() && ec == std::errc() && ptr == e) {
+    if (!std::isfinite(deg)) throw InvalidArgument("--direction " + arg + ": the angle must be a finite number of degrees");
+    s.kind = DirectionKind::kAngle;
+    s.angle_deg = deg;
+    return s;
+  }
+  std::ifstream in(arg, std::ios::binary);
+  if (!in)
+    throw InvalidArgument("--direction '" + arg +
+                          "': not x, y, z, a number of degrees, nor a readable JSON file of {point, vector} entries");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string what = "--direction " + arg + ": ";
+  const std::string shape = "expected a JSON list of {\"point\": [x, y, z], \"vector\": [x, y, z]}";
+  nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
+  if (j.is_discarded()) throw FormatError(what + "not valid JSON; " + shape);
+  if (!j.is_array() || j.empty()) throw FormatError(what + shape + " with at least one entry");
+  auto vec3 = [&](const nlohmann::json& v, std::size_t i, const char* key) {
+    if (!v.is_object() || !v.contains(key) || !v[key].is_array() || v[key].size() != 3)
+      throw FormatError(what + "entry " + std::to_string(i) + " has no \"" + key + "\" of three numbers; " + shape);
+    Vec3 out;
+    for (int c = 0; c < 3; ++c) {
+      const auto& x = v[key][c];
+      if (!x.is_number() || !std::isfinite(x.get<double>()))
+        throw FormatError(what + "entry " + std::to_string(i) + ": \"" + key + "\" holds something that is not a finite number");
+      (c == 0 ? out.x : c == 1 ? out.y : out.z) = x.get<double>();
+    }
+    return out;
+  };
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    DirectionVector dv{vec3(j[i], i, "point"), vec3(j[i], i, "vector")};
+    if (!(norm(dv.vector) > 0)) throw FormatError(what + "entry " + std::to_string(i) + " has a zero vector");
+    s.vectors.push_back(dv);
+  }
+  s.kind = DirectionKind::kVectors;
+  return s;
+}
+
+void face_frame(const HierarchyLevel& L, Index f, Vec3& e0, Vec3& e1, Vec3& n) {
+  const auto& t = L.mesh.faces[f];
+  const Vec3& c = L.centroid[f];
+  const Vec3 mid = (L.mesh.positions[t[0]] + L.mesh.positions[t[1]]) * 0.5;
+  n = face_normal(L.mesh, f);
+  const Vec3 d = mid - c;
+  e0 = normalized(d - n * dot(d, n));
+  e1 = cross(n, e0);
+}
+
+double angle_in_frame(const HierarchyLevel& L, Index f, const Vec3& v) {
+  Vec3 e0, e1, n;
+  face_frame(L, f, e0, e1, n);
+  return std::atan2(dot(v, e1), dot(v, e0));
+}
+
+Vec3 DirectionField::vector(const FaceHierarchy& H, int k, Index f) const {
+  const float a = angle[k][f];
+  if (std::isnan(a)) return {};
+  Vec3 e0, e1, n;
+  face_frame(H.level(k), f, e0, e1, n);
+  return e0 * std::cos(a) + e1 * std::sin(a);
+}
+
+DirectionField compute_direction_field(const FaceHierarchy& H, const DirectionSpec& spec,
+                                       const DirectionFieldOptions& opt) {
+  if (!spec.enabled()) throw InvalidArgument("no direction given");
+  check_symmetry(spec.symmetry);
+  const int K = H.num_levels();
+  const int n = spec.symmetry;
+  std::vector<LevelFrames> F;
+  for (int k = 0; k < K; ++k) F.push_back(level_frames(H.level(k), n));
+
+  // Data on the finest level: exp(i n t) scaled by the strength of the given direction there.
+  const HierarchyLevel& fine = H.finest();
+  const Index nff = fine.num_faces();
+  std::vector<std::vector<C>> D(K);
+  D[K - 1].assign(nff, C{0, 0});
+  auto put = [&](Index f, const Vec3& v, double weight) {
+    const Vec3& e0 = F[K - 1].e0[f];
+    const Vec3& e1 = F[K - 1].e1[f];
+    const double x = dot(v, e0), y = dot(v, e1);
+    const double s = std::hypot(x, y);
+    if (s > 1e-12) D[K - 1][f] += weight * std::polar(s / norm(v), n * std::atan2(y, x));
+  };
+  if (spec.kind == DirectionKind::kAxis || spec.kind == DirectionKind::kAngle) {
+    Vec3 a;
+    if (spec.kind == DirectionKind::kAxis) {
+      a = {spec.axis == 0 ? 1.0 : 0.0, spec.axis == 1 ? 1.0 : 0.0, spec.axis == 2 ? 1.0 : 0.0};
+    } else {
+      for (Index f = 0; f < nff; ++f)
+        if (std::abs(face_normal(fine.mesh, f).z) < 1.0 - 1e-6)
+          throw InvalidArgument("--direction DEG applies to planes (--plane N); on a surface use x, y, z or a FILE");
+      const double r = spec.angle_deg * kPi / 180.0;
+      a = {std::cos(r), std::sin(r), 0.0};
+    }
+    for (Index f = 0; f < nff; ++f) put(f, a, 1.0);
+  } else {
+    if (spec.vectors.empty()) throw InvalidArgument("--direction FILE: the file holds no vectors");
+    for (const DirectionVector& dv : spec.vectors) {
+      Index best = 0;
+      double bd = distance(fine.centroid[0], dv.point);
+      for (Index f = 1; f < nff; ++f) {
+        const double d = distance(fine.centroid[f], dv.point);
+        if (d < bd) bd = d, best = f;
+      }
+      put(best, dv.vector, 1.0);
+    }
+  }
+
+  // Pull (Turk 2001): a parent sums its children's data, carried into its frame by the angle
+  // of the child's e0 there.
+  auto child_factor = [&](int k, Index c) {  // child (level k) -> parent (level k - 1)
+    const Index p = parent_of(c);
+    const Vec3& e0 = F[k].e0[c];
+    return std::polar(1.0, n * std::atan2(dot(e0, F[k - 1].e1[p]), dot(e0, F[k - 1].e0[p])));
+  };
+  for (int k = K - 1; k >= 1; --k) {
+    const Index nc = H.level(k - 1).num_faces();
+    D[k - 1].assign(nc, C{0, 0});
+    #pragma omp parallel for schedule(static)
+    for (Index p = 0; p < nc; ++p)
+      for (int s = 0; s < 4; ++s) {
+        const Index c = 4 * p + s;
+        D[k - 1][p] += child_factor(k, c) * D[k][c];
+      }
+  }
+  // The data term of a face: its summed data, at most unit length (a face under many
+  // consistent vectors is held firmly, one where the axis nearly vanishes weakly).
+  for (auto& d : D)
+    for (C& z : d) {
+      const double a = std::abs(z);
+      if (a > 1.0) z /= a;
+    }
+
+  // Diffuse on the coarsest level, then push up and smooth.
+  std::vector<C> z(D[0].size());
+  for (std::size_t f = 0; f < z.size(); ++f) z[f] = unit_or_zero(D[0][f]);
+  sweep(H.level(0), F[0], D[0], opt.data_weight, opt.coarsest_sweeps, z);
+  DirectionField out;
+  out.symmetry = n;
+  out.angle.resize(K);
+  auto store = [&](int k, const std::vector<C>& zz) {
+    auto& a = out.angle[k];
+    a.resize(zz.size());
+    const double period = 2.0 * kPi / n;
+    for (std::size_t f = 0; f < zz.size(); ++f) {
+      if (std::abs(zz[f]) < 1e-9) {
+        a[f] = std::numeric_limits<float>::quiet_NaN();
+        continue;
+      }
+      double t = std::arg(zz[f]) / n;
+      t = std::fmod(t, period);
+      if (t < 0) t += period;
+      a[f] = static_cast<float>(t);
+    }
+  };
+  store(0, z);
+  for (int k = 1; k < K; ++k) {
+    const Index nk = H.level(k).num_faces();
+    std::vector<C> zk(nk);
+    #pragma omp parallel for schedule(static)
+    for (Index c = 0; c < nk; ++c) zk[c] = std::conj(child_factor(k, c)) * z[parent_of(c)];
+    sweep(H.level(k), F[k], D[k], opt.data_weight, opt.level_sweeps, zk);
+    store(k, zk);
+    z.swap(zk);
+  }
+  return out;
+}
+
+}  // namespace surftex

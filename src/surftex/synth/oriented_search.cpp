@@ -1,0 +1,176 @@
+#include "surftex/synth/oriented_search.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "surftex/core/error.h"
+
+namespace surftex {
+
+namespace {
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = 180.0 / kPi;
+// Subsets smaller than this get the brute-force search whatever the kind (the same answers by
+// contract; an index over a handful of rows is all overhead).
+constexpr std::size_t kSmallSubset = 64;
+
+double wrap_deg(double a, double period) {  // into [0, period)
+  double x = std::fmod(a, period);
+  return x < 0 ? x + period : x;
+}
+}  // namespace
+
+OrientedCandidates::OrientedCandidates(const Exemplar& ex, int k, SearchKind kind) {
+  const CandidateSet& C = ex.candidates(k);
+  const HierarchyLevel& L = ex.grid().level(k);
+  const int dim = C.dim, sector = dim / 3;
+  // Class of every candidate: (grid, key in 1e-4 degree steps) and its shift j.
+  std::map<std::pair<int, long long>, std::vector<std::size_t>> classes;
+  std::vector<std::uint8_t> j_of(C.size());
+  for (std::size_t c = 0; c < C.size(); ++c) {
+    const CandidateRef& r = C.refs[c];
+    const double psi = ex.grid_angle(r.grid) / kDeg;
+    const double alpha = wrap_deg(angle_in_frame(L, r.face, Vec3{std::cos(psi), std::sin(psi), 0.0}) * kDeg, 360.0);
+    long long q = std::llround(wrap_deg(alpha, 120.0) * 1e4) % 1200000;
+    const double key = q * 1e-4;
+    j_of[c] = static_cast<std::uint8_t>(((std::llround((alpha - key) / 120.0) % 3) + 3) % 3);
+    classes[{r.grid, q}].push_back(c);
+  }
+  all_.neighbourhood = C.neighbourhood;
+  all_.dim = C.dim;
+  subsets_.reserve(classes.size());
+  for (const auto& [key, members] : classes) {
+    Subset& s = subsets_.emplace_back();
+    s.grid = key.first;
+    s.key_deg = key.second * 1e-4;
+    s.offset = all_.refs.size();
+    s.set.neighbourhood = C.neighbourhood;
+    s.set.dim = dim;
+    s.set.features.resize(members.size() * dim);
+    for (std::size_t i = 0; i < members.size(); ++i) {
+      const std::size_t c = members[i];
+      const int j = j_of[c];
+      s.set.refs.push_back(C.refs[c]);
+      all_.refs.push_back(C.refs[c]);
+      shift_.push_back(static_cast<std::uint8_t>(j));
+      // Described from halfedge j: shifted sector s' is the face's sector (s' + j) % 3.
+      float* out = s.set.features.data() + i * dim;
+      for (int sp = 0; sp < 3; ++sp)
+        std::copy_n(C.feature(c) + ((sp + j) % 3) * sector, sector, out + sp * sector);
+    }
+  }
+  for (Subset& s : subsets_)
+    s.search = s.set.size() < kSmallSubset ? std::make_unique<BruteForceSearch>(s.set) : make_search(kind, s.set);
+}
+
+OrientedSearch::OrientedSearch(const OrientedCandidates& cands, const HierarchyLevel& L, const std::vector<float>& angle,
+                               int symmetry, double slack_deg)
+    : c_(&cands) {
+  check_symmetry(symmetry);
+  const Index nf = L.num_faces();
+  if (static_cast<Index>(angle.size()) != nf) throw InvalidArgument("the direction field does not match the level");
+  const auto& S = cands.subsets();
+  if (S.size() > 65535) throw InvalidArgument("too many candidate subsets");
+  const double period = 360.0 / symmetry;
+  const int np = static_cast<int>(S.size()) * 3;
+  std::vector<Pair> buf(static_cast<std::size_t>(nf) * np);
+  std::vector<int> count(nf);
+  std::vector<double> err_of(nf);
+  #pragma omp parallel for schedule(static)
+  for (Index f = 0; f < nf; ++f) {
+    double phi[3];
+    for (int r = 0; r < 3; ++r) {
+      const auto& t = L.mesh.faces[f];
+      const Vec3 mid = (L.mesh.positions[t[r]] + L.mesh.positions[t[(r + 1) % 3]]) * 0.5;
+      phi[r] = angle_in_frame(L, f, mid - L.centroid[f]) * kDeg;
+    }
+    const float a = angle[f];
+    std::vector<double> err(np);
+    double best = 1e300;
+    for (int s = 0; s < static_cast<int>(S.size()); ++s)
+      for (int r = 0; r < 3; ++r) {
+        double e = 0;
+        if (!std::isnan(a)) {
+          e = wrap_deg(phi[r] + S[s].key_deg - a * kDeg, period);
+          e = std::min(e, period - e);
+        }
+        err[3 * s + r] = e;
+        best = std::min(best, e);
+      }
+    int n = 0;
+    double sum = 0;
+    // Ordered by rotation, then subset: the dispatch copies each rotation's values once.
+    for (int r = 0; r < 3; ++r)
+      for (int s = 0; s < static_cast<int>(S.size()); ++s)
+        if (err[3 * s + r] <= best + slack_deg) {
+          buf[static_cast<std::size_t>(f) * np + n++] = {static_cast<std::uint16_t>(s), static_cast<std::uint8_t>(r)};
+          sum += err[3 * s + r];
+        }
+    count[f] = n;
+    err_of[f] = sum / n;
+  }
+  start_.assign(static_cast<std::size_t>(nf) + 1, 0);
+  for (Index f = 0; f < nf; ++f) start_[f + 1] = start_[f] + count[f];
+  pairs_.resize(static_cast<std::size_t>(start_[nf]));
+  double total = 0;
+  for (Index f = 0; f < nf; ++f) {
+    std::copy_n(buf.data() + static_cast<std::size_t>(f) * np, count[f], pairs_.data() + start_[f]);
+    total += err_of[f];
+  }
+  mean_error_ = nf ? total / nf : 0;
+}
+
+double OrientedSearch::mean_pairs() const {
+  const std::size_t nf = start_.size() - 1;
+  return nf ? static_cast<double>(pairs_.size()) / nf : 0;
+}
+
+void OrientedSearch::tag(Query& q, Index f) {
+  q.rotated.resize(static_cast<std::size_t>(3) * q.dim);
+  q.rotated.push_back(static_cast<float>(f % 4096));
+  q.rotated.push_back(static_cast<float>(f / 4096));
+}
+
+Match OrientedSearch::find(const Query& q, const Penalty& p) const {
+  const std::size_t d = static_cast<std::size_t>(q.dim);
+  if (q.rotated.size() != 3 * d + 2) throw InvalidArgument("oriented search: the query carries no face tag");
+  const Index f = static_cast<Index>(q.rotated[3 * d]) + 4096 * static_cast<Index>(q.rotated[3 * d + 1]);
+  int n = 0;
+  const Pair* pr = pairs(f, n);
+  // One rotation's values in all three slots: the subset's search then measures that rotation
+  // alone (min over identical slots = slot 0, ties to slot 0).
+  thread_local Query sub;
+  sub.dim = q.dim;
+  sub.has_wildcards = q.has_wildcards;
+  sub.candidates.clear();
+  sub.rotated.resize(3 * d);
+  sub.weight.resize(3 * d);
+  int loaded = -1;
+  Match best;
+  const auto& S = c_->subsets();
+  for (int i = 0; i < n; ++i) {
+    const int r = pr[i].rotation;
+    if (r != loaded) {
+      for (int slot = 0; slot < 3; ++slot) {
+        std::copy_n(q.rotated.data() + r * d, d, sub.rotated.data() + slot * d);
+        std::copy_n(q.weight.data() + r * d, d, sub.weight.data() + slot * d);
+      }
+      loaded = r;
+    }
+    const OrientedCandidates::Subset& s = S[pr[i].subset];
+    Penalty ps = p;
+    if (ps.counts) ps.counts += s.offset;
+    Match m = s.search->find(sub, ps);
+    if (m.candidate < 0) continue;
+    m.candidate += static_cast<std::int64_t>(s.offset);
+    m.rotation = (r - c_->shift(static_cast<std::size_t>(m.candidate)) + 3) % 3;
+    if (best.candidate < 0 || m.penalised < best.penalised ||
+        (m.penalised == best.penalised &&
+         (m.candidate < best.candidate || (m.candidate == best.candidate && m.rotation < best.rotation))))
+      best = m;
+  }
+  return best;
+}
+
+}  // namespace surftex
