@@ -45,3 +45,5 @@ surftex_test(test_coherence test_coherence.cpp)
 surftex_test(test_golden test_golden.cpp)
 # Includes follow the room table of docs/architecture.md (cmake/check_layering.cmake).
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)
+surftex_test(test_direction test_direction.cpp)
+add_dependencies(test_direction surftex_cli)

@@ -62,12 +62,18 @@ void sweep(const HierarchyLevel& L, const LevelFrames& F, const std::vector<C>& 
   for (int it = 0; it < sweeps; ++it) {
     #pragma omp parallel for schedule(static)
     for (Index f = 0; f < nf; ++f) {
-      C s = w * data[f];
+      C s = w * data[f], first{0, 0};
       for (int i = 0; i < 3; ++i) {
         const Index g = L.conn.across(3 * f + i);
-        if (g != kNone) s += F.across[3 * f + i] * z[g];
+        if (g == kNone) continue;
+        const C t = F.across[3 * f + i] * z[g];
+        s += t;
+        if (first == C{0, 0}) first = t;
       }
-      next[f] = unit_or_zero(s);
+      // Where the sum cancels (a singularity the data forces, e.g. opposite a single vector on
+      // a symmetric sphere), the face keeps its direction so far, or, without one yet, takes
+      // its first neighbour's.
+      next[f] = std::abs(s) > 1e-9 ? s / std::abs(s) : z[f] != C{0, 0} ? z[f] : first;
     }
     z.swap(next);
   }

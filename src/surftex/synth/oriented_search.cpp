@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 
 #include "surftex/core/error.h"
 
@@ -25,25 +24,44 @@ OrientedCandidates::OrientedCandidates(const Exemplar& ex, int k, SearchKind kin
   const CandidateSet& C = ex.candidates(k);
   const HierarchyLevel& L = ex.grid().level(k);
   const int dim = C.dim, sector = dim / 3;
-  // Class of every candidate: (grid, key in 1e-4 degree steps) and its shift j.
-  std::map<std::pair<int, long long>, std::vector<std::size_t>> classes;
-  std::vector<std::uint8_t> j_of(C.size());
+  // Frame class of every candidate: alpha mod 120 (its key) and its shift j. Candidates of all
+  // grids whose keys agree (within 1e-3 degrees: the same orientation up to rounding) form one
+  // subset: the union is what a face is allowed either way, and one search over the union costs
+  // less than one per grid.
+  std::vector<double> alpha_of(C.size()), key_of(C.size());
   for (std::size_t c = 0; c < C.size(); ++c) {
     const CandidateRef& r = C.refs[c];
     const double psi = ex.grid_angle(r.grid) / kDeg;
-    const double alpha = wrap_deg(angle_in_frame(L, r.face, Vec3{std::cos(psi), std::sin(psi), 0.0}) * kDeg, 360.0);
-    long long q = std::llround(wrap_deg(alpha, 120.0) * 1e4) % 1200000;
-    const double key = q * 1e-4;
-    j_of[c] = static_cast<std::uint8_t>(((std::llround((alpha - key) / 120.0) % 3) + 3) % 3);
-    classes[{r.grid, q}].push_back(c);
+    alpha_of[c] = wrap_deg(angle_in_frame(L, r.face, Vec3{std::cos(psi), std::sin(psi), 0.0}) * kDeg, 360.0);
+    key_of[c] = wrap_deg(alpha_of[c], 120.0);
+    if (key_of[c] > 120.0 - 1e-3) key_of[c] = 0.0;
+  }
+  std::vector<std::size_t> order(C.size());
+  for (std::size_t c = 0; c < C.size(); ++c) order[c] = c;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key_of[a] < key_of[b]; });
+  std::vector<std::vector<std::size_t>> classes;
+  std::vector<double> class_key;
+  for (std::size_t i = 0; i < order.size(); ++i) {
+    const std::size_t c = order[i];
+    if (classes.empty() || key_of[c] - key_of[order[i - 1]] > 1e-3) {
+      classes.emplace_back();
+      class_key.push_back(key_of[c]);
+    }
+    classes.back().push_back(c);
+  }
+  std::vector<std::uint8_t> j_of(C.size());
+  for (std::size_t q = 0; q < classes.size(); ++q) {
+    std::sort(classes[q].begin(), classes[q].end());  // members in candidate order
+    for (std::size_t c : classes[q])
+      j_of[c] = static_cast<std::uint8_t>(((std::llround((alpha_of[c] - class_key[q]) / 120.0) % 3) + 3) % 3);
   }
   all_.neighbourhood = C.neighbourhood;
   all_.dim = C.dim;
   subsets_.reserve(classes.size());
-  for (const auto& [key, members] : classes) {
+  for (std::size_t q = 0; q < classes.size(); ++q) {
+    const std::vector<std::size_t>& members = classes[q];
     Subset& s = subsets_.emplace_back();
-    s.grid = key.first;
-    s.key_deg = key.second * 1e-4;
+    s.key_deg = class_key[q];
     s.offset = all_.refs.size();
     s.set.neighbourhood = C.neighbourhood;
     s.set.dim = dim;

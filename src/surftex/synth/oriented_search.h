@@ -9,8 +9,8 @@
 // at phi_r(f) + alpha_a in the synthesis face's frame (phi_r: the angle of its halfedge r's
 // midpoint there, about 120 r).
 //
-// The candidates of a level are split into subsets of one grid and one frame class, alpha mod
-// 120 degrees (up and down triangles differ by 60): a face whose alpha is key + 120 j is
+// The candidates of a level are split into subsets of one frame class, alpha mod 120 degrees
+// (candidates of several grids whose alphas agree are one subset) (up and down triangles differ by 60): a face whose alpha is key + 120 j is
 // described from its halfedge j (its feature's sectors shifted by j), which gives it the frame
 // angle `key` and maps a rotation r' of the shifted row back to rotation (r' - j) mod 3 of the
 // face. Each subset has its own search over its own CandidateSet; the candidates of all subsets,
@@ -36,7 +36,6 @@ namespace surftex {
 class OrientedCandidates {
  public:
   struct Subset {
-    int grid = 0;
     double key_deg = 0;       ///< frame angle of the sample's rightward axis, in [0, 120)
     std::size_t offset = 0;   ///< first global index
     CandidateSet set;         ///< the members' shifted feature rows

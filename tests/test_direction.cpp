@@ -1,0 +1,365 @@
+// Oriented synthesis (docs/direction.md): direction fields, the oriented search, the
+// orientation measure, and bad input.
+#include <gtest/gtest.h>
+
+#include <omp.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <set>
+#include <algorithm>
+#include <fstream>
+#include <sstream>
+
+#include "surftex/core/error.h"
+#include "surftex/eval/orientation.h"
+#include "surftex/exemplar/exemplar.h"
+#include "surftex/image/image.h"
+#include "surftex/synth/direction_field.h"
+#include "surftex/synth/oriented_search.h"
+#include "surftex/synth/synthesize.h"
+#include "surftex/synth/targets.h"
+#include "test_util.h"
+
+using namespace surftex;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+DirectionSpec angle_spec(double deg, int symmetry) {
+  DirectionSpec s;
+  s.kind = DirectionKind::kAngle;
+  s.angle_deg = deg;
+  s.symmetry = symmetry;
+  return s;
+}
+
+// The smallest angle (radians) between two n-directions given as tangent vectors.
+double nrosy_gap(const Vec3& a, const Vec3& b, const Vec3& n, int sym) {
+  const double t = std::atan2(dot(cross(a, b), n), dot(a, b)) * sym;
+  return std::abs(std::remainder(t, 2 * kPi)) / sym;
+}
+
+FaceHierarchy sphere(int levels) { return FaceHierarchy::from_base(test::icosahedron(), levels, SubdivisionRule::kButterfly); }
+
+Image sample_of(const std::string& name, int& levels) {
+  std::vector<std::string> warnings;
+  return prepare_sample(load_image(test::data_file("textures/" + name)), levels, warnings);
+}
+
+struct OrientedRun {
+  Exemplar ex;
+  FaceHierarchy plane;
+  SynthesisResult result;
+};
+
+// `px` > 0: the sample resampled to px x px first (small cases for the brute-force search).
+std::unique_ptr<OrientedRun> run_plane(const std::string& sample, int K, int n, SynthesisOptions opt, int px = 0) {
+  Image s = sample_of(sample, K);
+  if (px > 0) s = resize_bilinear(s, px, px);
+  ExemplarOptions eo;
+  eo.levels = K;
+  if (opt.direction.enabled()) eo.grid_angles = direction_grid_angles(opt.direction);
+  auto r = std::unique_ptr<OrientedRun>(new OrientedRun{Exemplar(s, eo), plane_target(n, K), {}});
+  const PyramidOps ops(r->plane);
+  r->result = synthesize(r->ex, r->plane, ops, opt);
+  return r;
+}
+
+}  // namespace
+
+TEST(DirectionField, ConstantOnAPlane) {
+  const FaceHierarchy H = plane_target(24, 3);
+  for (int sym : {1, 2, 4, 6}) {
+    const DirectionField F = compute_direction_field(H, angle_spec(30.0, sym));
+    const Vec3 want{std::cos(kPi / 6), std::sin(kPi / 6), 0};
+    for (int k = 0; k < H.num_levels(); ++k)
+      for (Index f = 0; f < H.level(k).num_faces(); ++f) {
+        const Vec3 v = F.vector(H, k, f);
+        ASSERT_NEAR(norm(v), 1.0, 1e-6);
+        ASSERT_LT(nrosy_gap(v, want, {0, 0, 1}, sym), 1e-5) << "level " << k << " face " << f << " symmetry " << sym;
+      }
+  }
+}
+
+TEST(DirectionField, AxisOnASphereIsUnitTangentSmoothAndFillsThePoles) {
+  const FaceHierarchy H = sphere(4);
+  DirectionSpec s;
+  s.kind = DirectionKind::kAxis;
+  s.axis = 1;  // y: vanishes at the poles (0, +-1, 0)
+  for (int sym : {1, 2}) {
+    s.symmetry = sym;
+    const DirectionField F = compute_direction_field(H, s);
+    for (int k = 0; k < H.num_levels(); ++k) {
+      const HierarchyLevel& L = H.level(k);
+      double gap_sum = 0;
+      int gaps = 0;
+      for (Index f = 0; f < L.num_faces(); ++f) {
+        const Vec3 v = F.vector(H, k, f);
+        const Vec3 n = face_normal(L.mesh, f);
+        ASSERT_NEAR(norm(v), 1.0, 1e-6) << "every face has a direction, the poles' too";
+        ASSERT_NEAR(dot(v, n), 0.0, 1e-6);
+        // Away from the poles the field is the projected axis.
+        const Vec3 c = normalized(L.centroid[f]);
+        if (k >= 2 && std::abs(c.y) < 0.7) {
+          const Vec3 axis{0, 1, 0};
+          const Vec3 proj = normalized(axis - n * dot(axis, n));
+          EXPECT_LT(nrosy_gap(v, proj, n, sym), 0.1) << "level " << k;
+        }
+        for (int i = 0; i < 3; ++i) {
+          const Index g = L.conn.across(3 * f + i);
+          if (g == kNone) continue;
+          // Carry v across the edge by projection (the faces are nearly coplanar).
+          const Vec3 ng = face_normal(L.mesh, g);
+          const Vec3 vg = F.vector(H, k, g);
+          gap_sum += nrosy_gap(normalized(v - ng * dot(v, ng)), vg, ng, sym);
+          ++gaps;
+        }
+      }
+      // Smooth: neighbours agree to a few degrees on average (the finest level's faces are
+      // 1/1280 of the sphere; a singularity costs a few faces a large gap).
+      if (k == H.num_levels() - 1) EXPECT_LT(gap_sum / gaps, 4.0 * kPi / 180) << "symmetry " << sym;
+    }
+  }
+}
+
+TEST(DirectionField, UserVectorsFillTheSurface) {
+  const FaceHierarchy H = sphere(3);
+  DirectionSpec s;
+  s.kind = DirectionKind::kVectors;
+  s.vectors = {{{1, 0, 0}, {0, 1, 0}}};  // one vector at +x pointing up
+  const DirectionField F = compute_direction_field(H, s);
+  const HierarchyLevel& L = H.finest();
+  for (Index f = 0; f < L.num_faces(); ++f) {
+    ASSERT_NEAR(norm(F.vector(H, H.num_levels() - 1, f)), 1.0, 1e-6);
+    const Vec3 c = normalized(L.centroid[f]);
+    if (c.x > 0.9) {
+      const Vec3 v = F.vector(H, H.num_levels() - 1, f);
+      EXPECT_GT(v.y, 0.9) << "near the vector the field follows it";
+    }
+  }
+}
+
+TEST(DirectionField, DeterministicOverThreads) {
+  const FaceHierarchy H = sphere(4);
+  DirectionSpec s;
+  s.kind = DirectionKind::kAxis;
+  s.axis = 2;
+  s.symmetry = 2;
+  const int t = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const DirectionField a = compute_direction_field(H, s);
+  omp_set_num_threads(2);
+  const DirectionField b = compute_direction_field(H, s);
+  omp_set_num_threads(t);
+  for (int k = 0; k < H.num_levels(); ++k)
+    ASSERT_EQ(0, std::memcmp(a.angle[k].data(), b.angle[k].data(), a.angle[k].size() * sizeof(float)));
+}
+
+TEST(OrientedSearch, EveryCandidateOnceAndPlaneAnglesExact) {
+  int K = 3;
+  const Image s = sample_of("wood_grain.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  const DirectionSpec spec = angle_spec(37.0, 2);
+  eo.grid_angles = direction_grid_angles(spec);
+  const Exemplar ex(s, eo);
+  const FaceHierarchy plane = plane_target(24, K);
+  const DirectionField F = compute_direction_field(plane, spec);
+  for (int k = 0; k < K; ++k) {
+    const OrientedCandidates oc(ex, k, SearchKind::kExact);
+    EXPECT_EQ(oc.all().size(), ex.candidates(k).size());
+    std::size_t sum = 0;
+    for (const auto& sub : oc.subsets()) {
+      EXPECT_EQ(sub.offset, sum);
+      sum += sub.set.size();
+    }
+    EXPECT_EQ(sum, oc.all().size());
+    // Every candidate appears once (as a (grid, face) of the exemplar's set).
+    std::set<std::pair<int, Index>> seen;
+    for (const auto& r : oc.all().refs) EXPECT_TRUE(seen.insert({r.grid, r.face}).second);
+    const OrientedSearch os(oc, plane.level(k), F.angle[k], 2, 2.0);
+    EXPECT_LT(os.mean_error_deg(), 1e-3) << "the plane's grids offer its angle exactly";
+    EXPECT_GE(os.mean_pairs(), 1.0);
+  }
+  // Turned grids keep their corners out of the candidates.
+  ExemplarOptions iso;
+  iso.levels = K;
+  EXPECT_LT(ex.candidates(K - 1).size(), 2 * Exemplar(s, iso).candidates(K - 1).size());
+}
+
+TEST(OrientedSearch, MeshGridsOfferEveryDirectionWithinSevenAndAHalfDegrees) {
+  int K = 3;
+  const Image s = sample_of("wood_grain.png", K);
+  DirectionSpec spec;
+  spec.kind = DirectionKind::kAxis;
+  spec.axis = 1;
+  ExemplarOptions eo;
+  eo.levels = K;
+  eo.grid_angles = direction_grid_angles(spec);
+  const Exemplar ex(s, eo);
+  const FaceHierarchy H = sphere(K);
+  const DirectionField F = compute_direction_field(H, spec);
+  const OrientedCandidates oc(ex, K - 1, SearchKind::kExact);
+  const OrientedSearch os(oc, H.finest(), F.angle[K - 1], 1, 0.0);
+  // The icosphere's faces are not equilateral (phi_r is not exactly 120 r): a little above 7.5.
+  EXPECT_LT(os.mean_error_deg(), 7.5);
+  for (Index f = 0; f < H.finest().num_faces(); ++f) {
+    int n = 0;
+    os.pairs(f, n);
+    EXPECT_GE(n, 1);
+  }
+}
+
+TEST(OrientedSynthesis, ExactEqualsBruteForce) {
+  SynthesisOptions a;
+  a.direction = angle_spec(30.0, 2);
+  a.seed = 5;
+  SynthesisOptions b = a;
+  a.search = SearchKind::kExact;
+  b.search = SearchKind::kBrute;
+  const auto ra = run_plane("wood_grain.png", 3, 24, a, 32), rb = run_plane("wood_grain.png", 3, 24, b, 32);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(ra->result.G[k], rb->result.G[k]) << "level " << k;
+    EXPECT_EQ(ra->result.levels[k].choice, rb->result.levels[k].choice);
+  }
+  // Symmetry 1 and an angle off the lattice too.
+  a.direction = angle_spec(-71.0, 1);
+  b.direction = a.direction;
+  const auto rc = run_plane("bark.png", 3, 24, a, 32), rd = run_plane("bark.png", 3, 24, b, 32);
+  EXPECT_EQ(rc->result.G.back(), rd->result.G.back());
+}
+
+TEST(OrientedSynthesis, DoesNotDependOnThreads) {
+  SynthesisOptions o;
+  o.direction = angle_spec(45.0, 2);
+  o.seed = 3;
+  const int t = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const auto a = run_plane("bark.png", 3, 40, o, 32);
+  omp_set_num_threads(2);
+  const auto b = run_plane("bark.png", 3, 40, o, 32);
+  omp_set_num_threads(t);
+  EXPECT_EQ(a->result.G.back(), b->result.G.back());
+}
+
+TEST(OrientedSynthesis, StripesFollowTheAskedAngle) {
+  // Real data: wood grain, whose stripes the isotropic synthesis loses.
+  int K = 3;
+  const Image sample = sample_of("wood_grain.png", K);
+  const StructureOrientation so = structure_orientation(sample);
+  for (double deg : {0.0, 75.0}) {
+    SynthesisOptions o;
+    o.direction = angle_spec(deg, 2);
+    const auto r = run_plane("wood_grain.png", K, 48, o);
+    const Image img = plane_image(r->plane, r->result.G.back(), 48);
+    const OrientationReport rep = compare_orientation(img, sample, deg);
+    EXPECT_LT(rep.angle_error_deg, 10.0) << deg << ": stripes at " << rep.angle_deg_result << ", sample " << so.angle_deg;
+    EXPECT_GT(rep.coherence_ratio, 0.5) << deg;
+  }
+  SynthesisOptions iso;
+  const auto r = run_plane("wood_grain.png", K, 48, iso);
+  const OrientationReport rep = compare_orientation(plane_image(r->plane, r->result.G.back(), 48), sample, {});
+  EXPECT_LT(rep.coherence_ratio, 0.3) << "isotropic synthesis loses the grain (what the field is for)";
+}
+
+TEST(OrientedSynthesis, RefusesMethodsAndSpecsThatDoNotApply) {
+  int K = 3;
+  const Image s = sample_of("wood_grain.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  eo.grid_angles = direction_grid_angles(angle_spec(0, 1));
+  const Exemplar ex(s, eo);
+  const FaceHierarchy plane = plane_target(24, K);
+  const PyramidOps ops(plane);
+  SynthesisOptions o;
+  o.direction = angle_spec(0, 1);
+  o.method = Method::kWeiLevoy;
+  EXPECT_THROW(synthesize(ex, plane, ops, o), InvalidArgument);
+  o.method = Method::kPaper;
+  const FaceHierarchy H = sphere(K);
+  const PyramidOps hops(H);
+  EXPECT_THROW(synthesize(ex, H, hops, o), InvalidArgument) << "an angle applies to planes only";
+}
+
+TEST(Orientation, StructureTensorOfStripes) {
+  for (double deg : {0.0, 30.0, 90.0, 135.0}) {
+    Image img(64, 64);
+    const double t = deg * kPi / 180;
+    for (int y = 0; y < 64; ++y)
+      for (int x = 0; x < 64; ++x) {
+        // Stripes running along direction t (y up): the value varies across it.
+        const double across = -(x + 0.5) * std::sin(t) + (64 - y - 0.5) * std::cos(t);
+        const float v = static_cast<float>(0.5 + 0.5 * std::sin(2 * kPi * across / 16.0));
+        img.at(x, y) = {v, v, v};
+      }
+    const StructureOrientation o = structure_orientation(img);
+    const double e = std::remainder(o.angle_deg - deg, 180.0);
+    EXPECT_LT(std::abs(e), 1.0) << deg;
+    EXPECT_GT(o.coherence, 0.95) << deg;
+    const StructureOrientation r = structure_orientation(rotate90(img));
+    EXPECT_LT(std::abs(std::remainder(r.angle_deg - deg - 90.0, 180.0)), 1.0) << "rotate90 turns by +90 as seen";
+  }
+  EXPECT_THROW(structure_orientation(Image(2, 2)), InvalidArgument);
+}
+
+TEST(DirectionInput, BadInputIsRefused) {
+  EXPECT_THROW(parse_direction("nonsense"), InvalidArgument);
+  EXPECT_THROW(parse_direction("x", 5), InvalidArgument);
+  EXPECT_THROW(check_symmetry(3), InvalidArgument);
+  EXPECT_EQ(parse_direction("y").axis, 1);
+  EXPECT_EQ(parse_direction("-12.5").angle_deg, -12.5);
+  test::TempDir d;
+  auto write = [&](const std::string& name, const std::string& text) {
+    std::ofstream(d.file(name)) << text;
+    return d.file(name);
+  };
+  EXPECT_THROW(parse_direction(write("a.json", "{not json")), FormatError);
+  EXPECT_THROW(parse_direction(write("b.json", "[]")), FormatError);
+  EXPECT_THROW(parse_direction(write("c.json", "[{\"point\": [0, 0], \"vector\": [1, 0, 0]}]")), FormatError);
+  EXPECT_THROW(parse_direction(write("d.json", "[{\"point\": [0, 0, 0], \"vector\": [0, 0, 0]}]")), FormatError);
+  EXPECT_THROW(parse_direction(write("e.json", "[{\"point\": [0, 0, 0], \"vector\": [1, \"a\", 0]}]")), FormatError);
+  const DirectionSpec ok = parse_direction(write("f.json", "[{\"point\": [0, 1, 0], \"vector\": [1, 0, 0]}]"), 2);
+  EXPECT_EQ(ok.kind, DirectionKind::kVectors);
+  EXPECT_EQ(ok.symmetry, 2);
+  ASSERT_EQ(ok.vectors.size(), 1u);
+}
+
+namespace {
+struct Outcome {
+  int code;
+  std::string err;
+};
+Outcome run_cli(const std::string& args, const test::TempDir& dir) {
+  const std::string err = dir.file("stderr.txt");
+  const std::string cmd = std::string(SURFTEX_CLI) + " " + args + " >/dev/null 2>'" + err + "' </dev/null";
+  const int status = std::system(cmd.c_str());
+  Outcome o{WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), test::read_file(err)};
+  std::filesystem::remove(err);
+  return o;
+}
+}  // namespace
+
+TEST(DirectionInput, CliGivesOneLineErrorsAndWritesNothing) {
+  test::TempDir d;
+  std::ofstream(d.file("bad.json")) << "[{\"point\": [0, 0, 0]}]";
+  const std::string sample = test::data_file("textures/wood_grain.png");
+  const std::string out = d.file("out.png");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--plane 32 --direction nonsense", "nonsense"},
+      {"--plane 32 --direction " + d.file("bad.json"), "vector"},
+      {"--plane 32 --direction 30 --symmetry 5", "symmetry"},
+      {"--plane 32 --symmetry 2", "--direction"},
+      {"--mesh " + test::data_file("meshes/sphere.obj") + " --direction 30", "plane"},
+      {"--plane 32 --direction 30 --method wei-levoy", "method"},
+  };
+  for (const auto& [args, needle] : cases) {
+    const Outcome o = run_cli("synth --sample " + sample + " " + args + " --out " + out + " -q", d);
+    EXPECT_EQ(o.code, 1) << args << ": " << o.err;
+    EXPECT_NE(o.err.find(needle), std::string::npos) << args << ": " << o.err;
+    EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+    EXPECT_FALSE(std::filesystem::exists(out)) << args;
+  }
+}
