@@ -187,7 +187,7 @@ TEST(OrientedSearch, EveryCandidateOnceAndPlaneAnglesExact) {
   // Turned grids keep their corners out of the candidates.
   ExemplarOptions iso;
   iso.levels = K;
-  EXPECT_LT(ex.candidates(K - 1).size(), 2 * Exemplar(s, iso).candidates(K - 1).size());
+  EXPECT_LT(ex.candidates(K - 1).size(), Exemplar(s, iso).candidates(K - 1).size() / 2);
 }
 
 TEST(OrientedSearch, MeshGridsOfferEveryDirectionWithinSevenAndAHalfDegrees) {

@@ -243,13 +243,14 @@ PreparedSearches prepare_searches(const Exemplar& ex, SearchKind kind, bool orie
 
 std::vector<double> direction_grid_angles(const DirectionSpec& spec) {
   // Every analysis face of a grid turned by psi offers the orientations psi + 60 i (the
-  // lattice's up and down triangles and the three rotations), so grids psi, psi + 15,
-  // psi + 30, psi + 45 offer every 15 degrees. A plane's one angle: grids that all offer it
-  // exactly (psi = angle + 60 i), four resamplings of the sample in that orientation.
-  std::vector<double> a;
-  for (int i = 0; i < 4; ++i)
-    a.push_back(spec.kind == DirectionKind::kAngle ? std::fmod(spec.angle_deg + 60.0 * i, 360.0) : 15.0 * i);
-  return a;
+  // lattice's up and down triangles and the three rotations), so grids 0, 15, 30, 45 offer
+  // every 15 degrees. A plane's one angle: the one grid that offers it exactly. Decision: more
+  // grids offering the same angle (psi + 60 i, psi + 180) were measured to raise W1 (wood
+  // grain, 64 px plane: 2.7 with one grid, 4.0 with two, 5.4 with four; docs/direction.md):
+  // the turned grids' candidates crowd the sample's centre, where all their valid regions
+  // overlap, and the counts then favour it.
+  if (spec.kind == DirectionKind::kAngle) return {std::fmod(spec.angle_deg, 360.0)};
+  return {0.0, 15.0, 30.0, 45.0};
 }
 
 SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, const PyramidOps& ops,

@@ -82,7 +82,7 @@ struct SynthesisOptions {
 
 /// The grid angles an exemplar needs for oriented synthesis with `spec`: four grids 15 degrees
 /// apart (any direction within 7.5 degrees; the lattice and the three rotations give the rest
-/// of the circle), or for a plane's fixed angle four grids that all hit it exactly.
+/// of the circle), or for a plane's fixed angle the one grid that offers it exactly.
 std::vector<double> direction_grid_angles(const DirectionSpec& spec);
 
 struct LevelRecord {

@@ -1,0 +1,170 @@
+// Oriented synthesis benchmark (docs/direction.md "How it is measured"): planes at asked
+// angles and a cylinder with the field along its axis, each against the isotropic run of the
+// same sample, size and seed. Prints one JSON object per case on stdout.
+//
+//   bench_direction [plane N (160)] [cylinder finest faces (50000)] [samples... (wood_grain bark)]
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "surftex/eval/metrics.h"
+#include "surftex/eval/orientation.h"
+#include "surftex/exemplar/exemplar.h"
+#include "surftex/image/image.h"
+#include "surftex/synth/synthesize.h"
+#include "surftex/synth/targets.h"
+
+using namespace surftex;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// An open cylinder about the y axis, radius 1: `around` x `rows` rows of near-equilateral
+// triangles (odd rows offset by half a step), counter-clockwise seen from outside.
+TriMesh cylinder(int around, double height) {
+  const double step = 2 * kPi / around;
+  const int rows = static_cast<int>(std::lround(height / (step * std::sqrt(3.0) / 2)));
+  TriMesh m;
+  for (int j = 0; j <= rows; ++j)
+    for (int i = 0; i < around; ++i) {
+      const double t = (i + 0.5 * (j & 1)) * step;
+      m.positions.push_back({std::cos(t), j * height / rows, std::sin(t)});
+    }
+  auto v = [&](int i, int j) { return static_cast<Index>(j * around + (i % around + around) % around); };
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < around; ++i) {
+      const int d = j & 1;  // upper row shifted by half a step when j is odd
+      // Lower i, lower i+1, upper (i + d); lower i+1, upper i+1+d, upper i+d.
+      std::array<Index, 3> a{v(i, j), v(i + d, j + 1), v(i + 1, j)}, b{v(i + 1, j), v(i + d, j + 1), v(i + 1 + d, j + 1)};
+      m.faces.push_back(a);
+      m.faces.push_back(b);
+    }
+  // Make them counter-clockwise seen from outside.
+  for (auto& f : m.faces) {
+    const Vec3 c = (m.positions[f[0]] + m.positions[f[1]] + m.positions[f[2]]) / 3.0;
+    const Vec3 n = cross(m.positions[f[1]] - m.positions[f[0]], m.positions[f[2]] - m.positions[f[0]]);
+    if (dot(n, Vec3{c.x, 0, c.z}) < 0) std::swap(f[1], f[2]);
+  }
+  return m;
+}
+
+// The cylinder's finest level unrolled: u = angle * radius, v = height, one pixel per `px`
+// mesh units; each pixel takes the face whose centroid falls in it (nearest filled pixel for
+// the few left empty).
+Image unroll(const HierarchyLevel& L, const FaceSignal& s, double px, double height) {
+  const int W = static_cast<int>(2 * kPi / px), H = static_cast<int>(height / px);
+  Image img(W, H);
+  std::vector<char> filled(static_cast<std::size_t>(W) * H, 0);
+  for (Index f = 0; f < L.num_faces(); ++f) {
+    const Vec3& c = L.centroid[f];
+    double t = std::atan2(c.z, c.x);
+    if (t < 0) t += 2 * kPi;
+    const int x = std::min(W - 1, static_cast<int>(t / px)), y = std::min(H - 1, static_cast<int>(c.y / px));
+    img.at(x, H - 1 - y) = s[f];
+    filled[static_cast<std::size_t>(H - 1 - y) * W + x] = 1;
+  }
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      if (!filled[static_cast<std::size_t>(y) * W + x])
+        for (int d = 1; d < 4; ++d) {
+          const int xs = (x + d) % W;
+          if (filled[static_cast<std::size_t>(y) * W + xs]) {
+            img.at(x, y) = img.at(xs, y);
+            break;
+          }
+        }
+  return img;
+}
+
+struct Case {
+  double seconds = 0, w1 = 0;
+  OrientationReport o;
+};
+
+void print(const std::string& what, const std::string& sample, double asked, const Case& iso, const Case& dir) {
+  std::printf(
+      "{\"case\": \"%s\", \"sample\": \"%s\", \"asked_deg\": %.1f, \"seconds_iso\": %.2f, \"seconds_dir\": %.2f, "
+      "\"time_ratio\": %.2f, \"w1_iso\": %.3f, \"w1_dir\": %.3f, \"angle_sample\": %.1f, \"angle_iso\": %.1f, "
+      "\"angle_dir\": %.1f, \"angle_error_dir\": %.2f, \"coherence_sample\": %.3f, \"coherence_iso\": %.3f, "
+      "\"coherence_dir\": %.3f, \"coherence_ratio_dir\": %.3f}\n",
+      what.c_str(), sample.c_str(), asked, iso.seconds, dir.seconds, dir.seconds / iso.seconds, iso.w1, dir.w1,
+      dir.o.angle_deg_sample, iso.o.angle_deg_result, dir.o.angle_deg_result, dir.o.angle_error_deg,
+      dir.o.coherence_sample, iso.o.coherence_result, dir.o.coherence_result, dir.o.coherence_ratio);
+  std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int n = argc > 1 ? std::atoi(argv[1]) : 160;
+  const std::int64_t cyl_faces = argc > 2 ? std::atoll(argv[2]) : 50000;
+  std::vector<std::string> samples;
+  for (int i = 3; i < argc; ++i) samples.push_back(argv[i]);
+  if (samples.empty()) samples = {"wood_grain", "bark"};
+  const int K0 = 4;
+  for (const std::string& name : samples) {
+    int K = K0;
+    std::vector<std::string> warnings;
+    const Image sample =
+        prepare_sample(load_image(std::string(SURFTEX_REPO_DATA) + "/textures/" + name + ".png"), K, warnings);
+    auto run = [&](const FaceHierarchy& target, const SynthesisOptions& opt) {
+      const auto t0 = std::chrono::steady_clock::now();
+      ExemplarOptions eo;
+      eo.levels = K;
+      if (opt.direction.enabled()) eo.grid_angles = direction_grid_angles(opt.direction);
+      const Exemplar ex(sample, eo);
+      const PyramidOps ops(target);
+      const PreparedSearches ps = prepare_searches(ex, opt.search, opt.direction.enabled());
+      SynthesisResult R = synthesize(ex, target, ops, opt, &ps);
+      const double s = seconds_since(t0);
+      const double w1 = 255.0 * histogram_w1(R.G.back(), target.finest().area, sample.pixels, {});
+      return std::make_pair(std::move(R), std::make_pair(s, w1));
+    };
+    // Planes.
+    const FaceHierarchy plane = plane_target(n, K);
+    SynthesisOptions iso;
+    auto ri = run(plane, iso);
+    Case ci{ri.second.first, ri.second.second, compare_orientation(plane_image(plane, ri.first.G.back(), n), sample, {})};
+    for (double deg : {0.0, 30.0, 45.0, 90.0}) {
+      SynthesisOptions o;
+      o.direction.kind = DirectionKind::kAngle;
+      o.direction.angle_deg = deg;
+      o.direction.symmetry = 2;
+      auto rd = run(plane, o);
+      Case cd{rd.second.first, rd.second.second, compare_orientation(plane_image(plane, rd.first.G.back(), n), sample, deg)};
+      print("plane " + std::to_string(n), name, deg, ci, cd);
+    }
+    // Cylinder, field along the axis (y): the sample's rightward axis runs along it.
+    if (cyl_faces > 0) {
+      const double height = 4.0;
+      const int base_faces = static_cast<int>(cyl_faces >> (2 * (K - 1)));
+      const int around = std::max(12, static_cast<int>(std::sqrt(base_faces * 2 * kPi / height * std::sqrt(3.0) / 4)));
+      const FaceHierarchy cyl = FaceHierarchy::from_base(cylinder(around, height), K, SubdivisionRule::kButterfly);
+      const double side = 2 * kPi / around / (1 << (K - 1));
+      const double px = side * std::sqrt(3.0) / 2;  // one texel = one finest row, as in synthesis
+      auto ri2 = run(cyl, iso);
+      Case c1{ri2.second.first, ri2.second.second,
+              compare_orientation(unroll(cyl.finest(), ri2.first.G.back(), px, height), sample, 90.0)};
+      SynthesisOptions o;
+      o.direction.kind = DirectionKind::kAxis;
+      o.direction.axis = 1;
+      o.direction.symmetry = 2;
+      auto rd2 = run(cyl, o);
+      Case c2{rd2.second.first, rd2.second.second,
+              compare_orientation(unroll(cyl.finest(), rd2.first.G.back(), px, height), sample, 90.0)};
+      print("cylinder " + std::to_string(cyl.finest().num_faces()) + " faces, --direction y (unrolled; asked = +90)",
+            name, 90.0, c1, c2);
+    }
+  }
+  return 0;
+}
