@@ -1,6 +1,8 @@
 // Oriented synthesis benchmark (docs/direction.md "How it is measured"): planes at asked
 // angles and a cylinder with the field along its axis, each against the isotropic run of the
-// same sample, size and seed. Prints one JSON object per case on stdout.
+// same sample, size and seed. Prints one JSON object per case on stdout: wall and CPU seconds
+// (exemplar, search structures and synthesis; CPU summed over threads, steadier on a shared
+// machine), W1 against the sample's pixels, angles and coherences (eval/orientation.h).
 //
 //   bench_direction [plane N (160)] [cylinder finest faces (50000)] [samples... (wood_grain bark)]
 #include <algorithm>
@@ -9,6 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
+#include <tuple>
 #include <string>
 #include <vector>
 
@@ -87,7 +91,7 @@ Image unroll(const HierarchyLevel& L, const FaceSignal& s, double px, double hei
 }
 
 struct Case {
-  double seconds = 0, w1 = 0;
+  double seconds = 0, w1 = 0, cpu = 0;
   OrientationReport o;
 };
 
@@ -96,10 +100,11 @@ void print(const std::string& what, const std::string& sample, double asked, con
       "{\"case\": \"%s\", \"sample\": \"%s\", \"asked_deg\": %.1f, \"seconds_iso\": %.2f, \"seconds_dir\": %.2f, "
       "\"time_ratio\": %.2f, \"w1_iso\": %.3f, \"w1_dir\": %.3f, \"angle_sample\": %.1f, \"angle_iso\": %.1f, "
       "\"angle_dir\": %.1f, \"angle_error_dir\": %.2f, \"coherence_sample\": %.3f, \"coherence_iso\": %.3f, "
-      "\"coherence_dir\": %.3f, \"coherence_ratio_dir\": %.3f}\n",
+      "\"coherence_dir\": %.3f, \"coherence_ratio_dir\": %.3f, \"cpu_iso\": %.2f, \"cpu_dir\": %.2f, \"cpu_ratio\": %.2f}\n",
       what.c_str(), sample.c_str(), asked, iso.seconds, dir.seconds, dir.seconds / iso.seconds, iso.w1, dir.w1,
       dir.o.angle_deg_sample, iso.o.angle_deg_result, dir.o.angle_deg_result, dir.o.angle_error_deg,
-      dir.o.coherence_sample, iso.o.coherence_result, dir.o.coherence_result, dir.o.coherence_ratio);
+      dir.o.coherence_sample, iso.o.coherence_result, dir.o.coherence_result, dir.o.coherence_ratio, iso.cpu, dir.cpu,
+      dir.cpu / iso.cpu);
   std::fflush(stdout);
 }
 
@@ -119,6 +124,7 @@ int main(int argc, char** argv) {
         prepare_sample(load_image(std::string(SURFTEX_REPO_DATA) + "/textures/" + name + ".png"), K, warnings);
     auto run = [&](const FaceHierarchy& target, const SynthesisOptions& opt) {
       const auto t0 = std::chrono::steady_clock::now();
+      const std::clock_t c0 = std::clock();
       ExemplarOptions eo;
       eo.levels = K;
       if (opt.direction.enabled()) eo.grid_angles = direction_grid_angles(opt.direction);
@@ -127,22 +133,33 @@ int main(int argc, char** argv) {
       const PreparedSearches ps = prepare_searches(ex, opt.search, opt.direction.enabled());
       SynthesisResult R = synthesize(ex, target, ops, opt, &ps);
       const double s = seconds_since(t0);
+      const double cpu = static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
       const double w1 = 255.0 * histogram_w1(R.G.back(), target.finest().area, sample.pixels, {});
-      return std::make_pair(std::move(R), std::make_pair(s, w1));
+      return std::make_pair(std::move(R), std::make_tuple(s, w1, cpu));
     };
-    // Planes.
-    const FaceHierarchy plane = plane_target(n, K);
     SynthesisOptions iso;
+    auto levels_of = [](const SynthesisResult& R) {
+      std::string s;
+      for (const LevelRecord& l : R.levels)
+        s += (s.empty() ? "" : ", ") + std::to_string(l.seconds) + " s / " + std::to_string(l.orientation_pairs) + " pairs";
+      return s;
+    };
+    // Planes (n <= 0: none).
+    for (int once = 0; once < (n > 0 ? 1 : 0); ++once) {
+    const FaceHierarchy plane = plane_target(n, K);
     auto ri = run(plane, iso);
-    Case ci{ri.second.first, ri.second.second, compare_orientation(plane_image(plane, ri.first.G.back(), n), sample, {})};
+    Case ci{std::get<0>(ri.second), std::get<1>(ri.second), std::get<2>(ri.second), compare_orientation(plane_image(plane, ri.first.G.back(), n), sample, {})};
     for (double deg : {0.0, 30.0, 45.0, 90.0}) {
       SynthesisOptions o;
       o.direction.kind = DirectionKind::kAngle;
       o.direction.angle_deg = deg;
       o.direction.symmetry = 2;
       auto rd = run(plane, o);
-      Case cd{rd.second.first, rd.second.second, compare_orientation(plane_image(plane, rd.first.G.back(), n), sample, deg)};
+      Case cd{std::get<0>(rd.second), std::get<1>(rd.second), std::get<2>(rd.second), compare_orientation(plane_image(plane, rd.first.G.back(), n), sample, deg)};
       print("plane " + std::to_string(n), name, deg, ci, cd);
+      std::fprintf(stderr, "plane %s %.0f: levels %s | iso %s\n", name.c_str(), deg, levels_of(rd.first).c_str(),
+                   levels_of(ri.first).c_str());
+    }
     }
     // Cylinder, field along the axis (y): the sample's rightward axis runs along it.
     if (cyl_faces > 0) {
@@ -153,15 +170,17 @@ int main(int argc, char** argv) {
       const double side = 2 * kPi / around / (1 << (K - 1));
       const double px = side * std::sqrt(3.0) / 2;  // one texel = one finest row, as in synthesis
       auto ri2 = run(cyl, iso);
-      Case c1{ri2.second.first, ri2.second.second,
+      Case c1{std::get<0>(ri2.second), std::get<1>(ri2.second), std::get<2>(ri2.second),
               compare_orientation(unroll(cyl.finest(), ri2.first.G.back(), px, height), sample, 90.0)};
       SynthesisOptions o;
       o.direction.kind = DirectionKind::kAxis;
       o.direction.axis = 1;
       o.direction.symmetry = 2;
       auto rd2 = run(cyl, o);
-      Case c2{rd2.second.first, rd2.second.second,
+      Case c2{std::get<0>(rd2.second), std::get<1>(rd2.second), std::get<2>(rd2.second),
               compare_orientation(unroll(cyl.finest(), rd2.first.G.back(), px, height), sample, 90.0)};
+      std::fprintf(stderr, "cylinder %s: levels %s | iso %s\n", name.c_str(), levels_of(rd2.first).c_str(),
+                   levels_of(ri2.first).c_str());
       print("cylinder " + std::to_string(cyl.finest().num_faces()) + " faces, --direction y (unrolled; asked = +90)",
             name, 90.0, c1, c2);
     }

@@ -182,6 +182,7 @@ TEST(OrientedSearch, EveryCandidateOnceAndPlaneAnglesExact) {
     for (const auto& r : oc.all().refs) EXPECT_TRUE(seen.insert({r.grid, r.face}).second);
     const OrientedSearch os(oc, plane.level(k), F.angle[k], 2, 2.0);
     EXPECT_LT(os.mean_error_deg(), 1e-3) << "the plane's grids offer its angle exactly";
+    EXPECT_EQ(os.candidates().size(), oc.all().size()) << "both frame classes of the one grid are used";
     EXPECT_GE(os.mean_pairs(), 1.0);
   }
   // Turned grids keep their corners out of the candidates.
@@ -204,6 +205,7 @@ TEST(OrientedSearch, MeshGridsOfferEveryDirectionWithinSevenAndAHalfDegrees) {
   const DirectionField F = compute_direction_field(H, spec);
   const OrientedCandidates oc(ex, K - 1, SearchKind::kExact);
   const OrientedSearch os(oc, H.finest(), F.angle[K - 1], 1, 0.0);
+  EXPECT_LE(os.candidates().size(), oc.all().size());
   // The icosphere's faces are not equilateral (phi_r is not exactly 120 r): a little above 7.5.
   EXPECT_LT(os.mean_error_deg(), 7.5);
   for (Index f = 0; f < H.finest().num_faces(); ++f) {

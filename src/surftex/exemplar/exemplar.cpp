@@ -17,6 +17,37 @@ Vec3 turned_back(double psi, double m, const Vec3& p) {
   const double h = m / 2.0;
   return {h + ca * (p.x - h) - sa * (p.y - h), h + sa * (p.x - h) + ca * (p.y - h), 0.0};
 }
+// Catmull-Rom bicubic interpolation at image point (x, y) (pixel centres at + 0.5, as
+// sample_bilinear; clamp-to-edge), clamped to [0, 1]. Decision: turned grids use it rather than
+// bilinear, which blurs a turned sample (every value a mix of four pixels) and so narrows its
+// colour histogram.
+RGB sample_bicubic(const Image& img, double x, double y) {
+  const double u = x - 0.5, v = y - 0.5;
+  const int i0 = static_cast<int>(std::floor(u)), j0 = static_cast<int>(std::floor(v));
+  const double fx = u - i0, fy = v - j0;
+  auto w = [](double t, double* k) {
+    const double t2 = t * t, t3 = t2 * t;
+    k[0] = 0.5 * (-t3 + 2 * t2 - t);
+    k[1] = 0.5 * (3 * t3 - 5 * t2 + 2);
+    k[2] = 0.5 * (-3 * t3 + 4 * t2 + t);
+    k[3] = 0.5 * (t3 - t2);
+  };
+  double kx[4], ky[4];
+  w(fx, kx);
+  w(fy, ky);
+  double acc[3] = {0, 0, 0};
+  for (int b = 0; b < 4; ++b) {
+    const int yy = std::clamp(j0 - 1 + b, 0, img.height - 1);
+    for (int a = 0; a < 4; ++a) {
+      const int xx = std::clamp(i0 - 1 + a, 0, img.width - 1);
+      const RGB& p = img.at(xx, yy);
+      for (int c = 0; c < 3; ++c) acc[c] += kx[a] * ky[b] * p[c];
+    }
+  }
+  RGB out;
+  for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(std::clamp(acc[c], 0.0, 1.0));
+  return out;
+}
 }  // namespace
 
 int smallest_valid_sample_size(int levels) { return kMinBaseRows << (levels - 1); }
@@ -109,7 +140,7 @@ Exemplar::Exemplar(const Image& sample, const ExemplarOptions& options) {
       FaceSignal s(fine.num_faces());
       for (Index f = 0; f < fine.num_faces(); ++f) {
         const Vec3 q = back(fine.centroid[f]);
-        s[f] = sample_bilinear(sample, q.x, m - q.y);
+        s[f] = sample_bicubic(sample, q.x, m - q.y);
       }
       pyramids_.push_back(laplacian_analysis(*ops_, s));
       angles_.push_back(psi);

@@ -53,7 +53,7 @@ struct ExemplarOptions {
   bool rotated_grid = true;
   /// Oriented synthesis (docs/direction.md): when not empty, one grid per angle (degrees,
   /// counter-clockwise as seen in the image) holding the sample turned by that angle, in place
-  /// of the two grids above. A turned sample leaves the grid's corners undefined: only faces
+  /// of the two grids above (values by bicubic interpolation). A turned sample leaves the grid's corners undefined: only faces
   /// whose neighbourhood centroids all map back onto the sample are candidates.
   std::vector<double> grid_angles;
 };

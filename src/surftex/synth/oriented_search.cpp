@@ -137,6 +137,20 @@ OrientedSearch::OrientedSearch(const OrientedCandidates& cands, const HierarchyL
     total += err_of[f];
   }
   mean_error_ = nf ? total / nf : 0;
+  // The level's candidates: the subsets some face uses.
+  std::vector<char> used(S.size(), 0);
+  for (const Pair& p : pairs_) used[p.subset] = 1;
+  all_.neighbourhood = cands.all().neighbourhood;
+  all_.dim = cands.all().dim;
+  offset_.assign(S.size(), -1);
+  for (std::size_t si = 0; si < S.size(); ++si) {
+    if (!used[si]) continue;
+    offset_[si] = static_cast<std::int64_t>(all_.refs.size());
+    for (std::size_t i = 0; i < S[si].set.size(); ++i) {
+      all_.refs.push_back(S[si].set.refs[i]);
+      shift_.push_back(static_cast<std::uint8_t>(cands.shift(S[si].offset + i)));
+    }
+  }
 }
 
 double OrientedSearch::mean_pairs() const {
@@ -177,12 +191,13 @@ Match OrientedSearch::find(const Query& q, const Penalty& p) const {
       loaded = r;
     }
     const OrientedCandidates::Subset& s = S[pr[i].subset];
+    const std::int64_t off = offset_[pr[i].subset];
     Penalty ps = p;
-    if (ps.counts) ps.counts += s.offset;
+    if (ps.counts) ps.counts += off;
     Match m = s.search->find(sub, ps);
     if (m.candidate < 0) continue;
-    m.candidate += static_cast<std::int64_t>(s.offset);
-    m.rotation = (r - c_->shift(static_cast<std::size_t>(m.candidate)) + 3) % 3;
+    m.candidate += off;
+    m.rotation = (r - shift_[static_cast<std::size_t>(m.candidate)] + 3) % 3;
     if (best.candidate < 0 || m.penalised < best.penalised ||
         (m.penalised == best.penalised &&
          (m.candidate < best.candidate || (m.candidate == best.candidate && m.rotation < best.rotation))))

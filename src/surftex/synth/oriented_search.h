@@ -13,10 +13,10 @@
 // (candidates of several grids whose alphas agree are one subset) (up and down triangles differ by 60): a face whose alpha is key + 120 j is
 // described from its halfedge j (its feature's sectors shifted by j), which gives it the frame
 // angle `key` and maps a rotation r' of the shifted row back to rotation (r' - j) mod 3 of the
-// face. Each subset has its own search over its own CandidateSet; the candidates of all subsets,
-// in subset order, are one global set with one UsageCounter (each analysis face once), and a
-// subset's search sees the counts through a pointer offset into the global counts, with the
-// global c_min. Per synthesis face the allowed (subset, rotation) pairs are those whose
+// face. Each subset has its own search over its own CandidateSet; the candidates of the subsets
+// that some face of the level may use, in subset order, are one global set with one
+// UsageCounter (each analysis face once), and a subset's search sees the counts through a
+// pointer offset into the global counts, with the global c_min. Per synthesis face the allowed (subset, rotation) pairs are those whose
 // orientation error (mod 360 / symmetry) is within `slack_deg` of the smallest; the answer is
 // the best over them by (penalised distance, global candidate index, rotation): the exact
 // minimum over the allowed set, with the reference's tie-break, for brute and exact searches
@@ -64,6 +64,12 @@ class OrientedSearch : public NeighbourSearch {
   OrientedSearch(const OrientedCandidates& cands, const HierarchyLevel& level, const std::vector<float>& angle,
                  int symmetry, double slack_deg);
 
+  /// The level's candidates: those of the subsets some face of the level may use, in subset
+  /// order (refs only). The global index space of the level's UsageCounter and of
+  /// Match::candidate: its c_min is the least count among candidates a face can choose (a grid
+  /// that no face's direction uses would hold it at 0 and void the penalty's pruning).
+  const CandidateSet& candidates() const { return all_; }
+
   /// Marks query q as the query of face f (two floats after the three rotations' values;
   /// call after the query is built).
   static void tag(Query& q, Index f);
@@ -87,6 +93,9 @@ class OrientedSearch : public NeighbourSearch {
 
  private:
   const OrientedCandidates* c_;
+  CandidateSet all_;
+  std::vector<std::int64_t> offset_;  // per subset: first index in all_, -1 when no face uses it
+  std::vector<std::uint8_t> shift_;   // per index of all_
   std::vector<std::int64_t> start_;
   std::vector<Pair> pairs_;
   double mean_error_ = 0;

@@ -341,7 +341,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       two = two_level_candidates(ex, k, build_neighbourhoods(al.conn, al.num_faces(), 12));
       passes = {{&two, true}, {&ex.candidates(k), false}};
     } else {
-      for (int p = 0; p < opt.passes; ++p) passes.push_back({oc ? &oc->all() : &ex.candidates(k), false});
+      for (int p = 0; p < opt.passes; ++p) passes.push_back({osearch ? &osearch->candidates() : &ex.candidates(k), false});
     }
     const int np = static_cast<int>(passes.size());
     // The search structure of the level's own candidates: the prepared one if given, else one
