@@ -175,8 +175,8 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // --- synthesis
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
-  const SynthesisResult R =
-      synthesize(ex, target, target_ops, job.synthesis, A.searches.level.empty() && A.searches.oriented.empty() ? nullptr : &A.searches);
+  const bool prepared = !A.searches.level.empty() || !A.searches.oriented.empty();
+  const SynthesisResult R = synthesize(ex, target, target_ops, job.synthesis, prepared ? &A.searches : nullptr);
   st.seconds.synthesis = seconds_since(t0);
 
   st.levels = K;
