@@ -246,9 +246,9 @@ std::vector<double> direction_grid_angles(const DirectionSpec& spec) {
   // lattice's up and down triangles and the three rotations), so grids 0, 15, 30, 45 offer
   // every 15 degrees. A plane's one angle: the one grid that offers it exactly. Decision: more
   // grids offering the same angle (psi + 60 i, psi + 180) were measured to raise W1 (wood
-  // grain, 64 px plane: 2.7 with one grid, 4.0 with two, 5.4 with four; docs/direction.md):
-  // the turned grids' candidates crowd the sample's centre, where all their valid regions
-  // overlap, and the counts then favour it.
+  // grain, 64 px plane, bilinear grids: 2.7 with one grid, 4.0 with two, 5.4 with four;
+  // docs/direction.md): the turned grids' candidates crowd the sample's centre, where all
+  // their valid regions overlap, and the counts then favour it.
   if (spec.kind == DirectionKind::kAngle) return {std::fmod(spec.angle_deg, 360.0)};
   return {0.0, 15.0, 30.0, 45.0};
 }
