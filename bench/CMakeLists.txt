@@ -7,3 +7,7 @@ target_compile_definitions(bench_synthesis PRIVATE SURFTEX_REPO_DATA="${PROJECT_
 add_executable(bench_bake bench_bake.cpp)
 target_link_libraries(bench_bake PRIVATE surftex)
 target_compile_definitions(bench_bake PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
+# Oriented synthesis against isotropic (docs/direction.md): planes at asked angles, a cylinder.
+add_executable(bench_direction bench_direction.cpp)
+target_link_libraries(bench_direction PRIVATE surftex)
+target_compile_definitions(bench_direction PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
