@@ -242,3 +242,76 @@ TEST(Synthesis, JobOutputDoesNotDependOnThreads) {
     EXPECT_EQ(one, two) << to_string(kind);
   }
 }
+
+// ---------------------------------------------------------------- the coherence bias
+
+// The bias is a rule between two exact minima, so the exact search and the brute-force
+// reference make the same choice for every face: the same bytes, on one thread and on two.
+TEST(CoherenceBias, ExactEqualsBruteForceAndThreads) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  auto synth = [&](SearchKind kind, int threads) {
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    SynthesisOptions opt;
+    opt.search = kind;
+    opt.coherence = 1.0;
+    opt.passes = 2;
+    opt.seed = 5;
+    const auto r = run_plane(s, K, 32, opt);
+    omp_set_num_threads(saved);
+    return r->result.G.back();
+  };
+  const FaceSignal exact = synth(SearchKind::kExact, 2);
+  EXPECT_EQ(exact, synth(SearchKind::kBrute, 1));
+  EXPECT_EQ(exact, synth(SearchKind::kExact, 1));
+  SynthesisOptions paper;
+  paper.passes = 2;
+  paper.seed = 5;
+  EXPECT_NE(exact, run_plane(s, K, 32, paper)->result.G.back());  // the bias changes choices
+  SynthesisOptions bad;
+  bad.coherence = -1;
+  EXPECT_THROW(run_plane(s, K, 32, bad), InvalidArgument);
+}
+
+// find_coherent on one query: factor 1 keeps the best overall (unless the coherent best ties
+// it), a huge factor takes the coherent best, an empty list is find.
+TEST(CoherenceBias, TheRuleOnOneQuery) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  const Exemplar ex(s, eo);
+  const CandidateSet& C = ex.candidates(K - 1);
+  const auto search = make_search(SearchKind::kExact, C);
+  Query q;
+  q.dim = C.dim;
+  q.rotated.assign(3 * static_cast<std::size_t>(C.dim), 0.f);
+  q.weight.assign(3 * static_cast<std::size_t>(C.dim), 1.f);
+  const float* a = C.feature(7);
+  for (int r = 0; r < 3; ++r) std::copy_n(a, C.dim, q.rotated.data() + r * C.dim);  // candidate 7 itself
+  const Penalty none{};
+  const Match all = search->find(q, none);
+  EXPECT_EQ(all.raw, 0.f);
+  const std::vector<std::int64_t> among = {3, 100, 2000};
+  Match coherent;
+  for (std::int64_t c : among) {
+    const Match m = measure(q, C, none, c);
+    if (m.penalised < coherent.penalised) coherent = m;
+  }
+  ASSERT_GT(coherent.penalised, 0.0);
+  EXPECT_EQ(search->find_coherent(q, none, among, 1.0).candidate, all.candidate);
+  EXPECT_EQ(search->find_coherent(q, none, among, 1e30).candidate, all.candidate);  // 0 * factor < coherent
+  EXPECT_EQ(search->find_coherent(q, none, {}, 4.0).candidate, all.candidate);
+  // A query halfway between two candidates: the coherent one wins within the factor.
+  const float* b = C.feature(2000);
+  for (int r = 0; r < 3; ++r)
+    for (int t = 0; t < C.dim; ++t) q.rotated[r * C.dim + t] = 0.5f * (a[t] + b[t]);
+  const Match mid = search->find(q, none);
+  const Match m2000 = measure(q, C, none, 2000);
+  if (mid.candidate != 2000) {
+    const double need = m2000.penalised / mid.penalised;
+    EXPECT_EQ(search->find_coherent(q, none, {2000}, need * 1.001).candidate, 2000);
+    EXPECT_EQ(search->find_coherent(q, none, {2000}, need * 0.999).candidate, mid.candidate);
+  }
+}

@@ -123,6 +123,9 @@ int main(int argc, char** argv) {
                     "--search approx: levels from this one on choose among coherent candidates only")
       ->capture_default_str();
   synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->capture_default_str();
+  synth->add_option("--coherence", job.synthesis.coherence,
+                    "coherence bias kappa: prefer the neighbours' coherent candidates (keeps elements whole; 0: off)")
+      ->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
   std::string direction;

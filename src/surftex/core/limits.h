@@ -22,6 +22,7 @@ inline constexpr std::int64_t kMaxFinestFaces = 50'000'000;  ///< --faces
 inline constexpr int kMaxPlane = 16384;                    ///< --plane N (pixels)
 inline constexpr int kMaxPasses = 16;                      ///< --passes
 inline constexpr double kMaxPenaltyBase = 1e6;             ///< --penalty
+inline constexpr double kMaxCoherence = 100;               ///< --coherence
 
 inline void check_levels(int levels, const char* flag = "--levels") {
   if (levels < 1 || levels > kMaxLevels)

@@ -32,6 +32,7 @@ struct SynthStats {
   std::optional<int> approx_from_level;  ///< --search approx only
   double penalty_base = 0;
   int passes = 0;
+  double coherence = 0;  ///< the coherence bias kappa (written when > 0)
   struct Sample {
     std::string path;
     int width = 0, height = 0, used_px = 0;

@@ -82,6 +82,7 @@ void validate(const SynthJob& job) {
   check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,
               "--penalty must be a number in [1, 1e6] (1 turns the count penalty off)");
   check_levels(job.synthesis.coherent_from_level, "--approx-from");
+  check_range(job.synthesis.coherence, 0, kMaxCoherence, "--coherence must be in [0, 100] (0: off)");
   if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.obj, .glb, .ply, .surface.glb or .png)");
   if (job.texture_size != 0) check_texture_size(job.texture_size);
   for (const std::string& o : job.outputs) {
@@ -324,6 +325,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   if (job.synthesis.search == SearchKind::kApprox) st.approx_from_level = job.synthesis.coherent_from_level;
   st.penalty_base = job.synthesis.penalty_base;
   st.passes = job.synthesis.passes;
+  st.coherence = job.synthesis.coherence;
   st.sample = {job.sample, raw.width, raw.height, sample.width};
   st.mesh = job.mesh;
   st.plane = job.plane.value_or(0);

@@ -28,6 +28,14 @@ class PassHooks {
   UsageCounter& usage_;
 };
 
+// The match of a prepared query: find_among, or the coherence bias between that list's best and
+// the best overall.
+Match choose(const MatchingPass& pass, const NeighbourSearch& search, const Query& q, const Penalty& p,
+             const std::vector<std::int64_t>& among) {
+  return pass.coherence_factor > 1.0 ? search.find_coherent(q, p, among, pass.coherence_factor)
+                                     : search.find_among(q, p, among);
+}
+
 // The query of face f and the candidates it chooses from.
 void prepare(const MatchingPass& pass, Index f, Query& q, std::vector<std::int64_t>& among) {
   pass.build_query(f, q);
@@ -43,7 +51,7 @@ void run_sequential(const MatchingPass& pass, const std::vector<std::int32_t>& o
   for (std::int64_t i = from; i < n; ++i) {
     const Index f = order[i];
     prepare(pass, f, q, among);
-    const Match m = search.find_among(q, usage.penalty(), among);
+    const Match m = choose(pass, search, q, usage.penalty(), among);
     hooks.add(m.candidate);
     pass.commit(f, m);
     if (pass.progress && (i + 1) % pass.progress_every == 0) pass.progress(i + 1);
@@ -169,7 +177,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
     #pragma omp parallel for schedule(dynamic, 1)
     for (std::int64_t j = 0; j < nb; ++j) {
       const std::size_t i = static_cast<std::size_t>(key[static_cast<std::size_t>(j)].second);
-      found[i] = search.find_among(queries[i], p0, among[i]);
+      found[i] = choose(pass, search, queries[i], p0, among[i]);
     }
     // Checks (a)-(c) for the result of position i.
     auto still_valid = [&](std::int64_t i) {
@@ -211,7 +219,7 @@ void run_matching_pass(const MatchingPass& pass, const std::vector<std::int32_t>
           const std::int64_t k = group[static_cast<std::size_t>(g)];
           const std::size_t r = static_cast<std::size_t>(k - s);
           prepare(pass, order[k], queries[r], among[r]);
-          found[r] = search.find_among(queries[r], pi, among[r]);
+          found[r] = choose(pass, search, queries[r], pi, among[r]);
           snapshot[r] = i;
         }
         local.researched += ng;

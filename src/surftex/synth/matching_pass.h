@@ -26,6 +26,9 @@ struct MatchingPass {
   /// (NeighbourSearch::find_among; empty: all), read from the same state as build_query's
   /// values; called right after build_query. Must be safe to call concurrently.
   std::function<void(Index f, std::vector<std::int64_t>& among)> candidates_of;
+  /// > 1: the coherence bias (NeighbourSearch::find_coherent with this factor on squared
+  /// distances) between the best of candidates_of's list and the best overall; 1: find_among.
+  double coherence_factor = 1.0;
   /// Applies the match of face f (writes the value of f and anything no query reads).
   std::function<void(Index f, const Match& m)> commit;
   /// Called with the number of faces done, every `progress_every` faces.

@@ -72,8 +72,7 @@ Match BruteForceSearch::find(const Query& q, const Penalty& p) const {
   return best;
 }
 
-Match NeighbourSearch::find_among(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const {
-  if (among.empty()) return find(q, p);
+Match NeighbourSearch::best_of(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const {
   // The best of the named candidates, as BruteForceSearch measures and orders them (the list
   // is sorted: a strict comparison keeps the lowest index on ties).
   const CandidateSet& C = candidates();
@@ -84,7 +83,24 @@ Match NeighbourSearch::find_among(const Query& q, const Penalty& p, const std::v
     const Match m = measure(q, C, p, c);
     if (m.penalised < best.penalised) best = m;
   }
+  return best;
+}
+
+Match NeighbourSearch::find_among(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const {
+  if (among.empty()) return find(q, p);
+  const Match best = best_of(q, p, among);
   return best.candidate >= 0 ? best : find(q, p);
+}
+
+Match NeighbourSearch::find_coherent(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among,
+                                     double factor) const {
+  const Match all = find(q, p);
+  if (among.empty()) return all;
+  const Match coherent = best_of(q, p, among);
+  // Hertzmann et al. 2001, section 3.2: the coherent match wins unless the best match overall
+  // is closer by more than the factor. (An infinite penalised distance never wins.)
+  if (coherent.candidate >= 0 && coherent.penalised <= factor * all.penalised) return coherent;
+  return all;
 }
 
 UsageCounter::UsageCounter(std::size_t n, std::vector<double> factor_sq)

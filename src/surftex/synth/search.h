@@ -111,6 +111,13 @@ class NeighbourSearch {
   /// of them has a finite penalised distance. Throws InvalidArgument for an index outside the set.
   Match find_among(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const;
 
+  /// The coherence bias of Ashikhmin 2001 and Hertzmann et al. 2001 (their kappa), exact: the
+  /// best of `among` (the coherent candidates, as find_among measures them) when its penalised
+  /// distance is at most `factor` times that of find(q, p), the best over all; else the latter.
+  /// Both minima are exact, so the choice is a function of the query, the penalty and `among`.
+  /// factor 1: find_among's choice between the two whenever they tie.
+  Match find_coherent(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among, double factor) const;
+
   /// Pass hooks (run_matching_pass): a pass over `usage`'s counts begins; from then until
   /// end_pass the counts only rise, each rise announced by count_raised after it. A search
   /// may keep state about the counts to search faster; results must not change. Defaults:
@@ -125,6 +132,7 @@ class NeighbourSearch {
   explicit NeighbourSearch(const CandidateSet& candidates) : candidates_(&candidates) {}
 
  private:
+  Match best_of(const Query& q, const Penalty& p, const std::vector<std::int64_t>& among) const;
   const CandidateSet* candidates_;
 };
 

@@ -7,6 +7,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/core/rng.h"
+#include "surftex/core/limits.h"
 #include "surftex/synth/coherence.h"
 #include "surftex/synth/matching_pass.h"
 
@@ -264,6 +265,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     throw InvalidArgument("the prepared searches belong to another sample or search kind");
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
+  if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
+    throw InvalidArgument("--coherence must be in [0, " + std::to_string(static_cast<int>(kMaxCoherence)) + "] (0: off)");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
   DirectionField field;
@@ -366,12 +369,23 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       // The approximate search chooses among the coherent candidates (coherence.h) from level
       // coherent_from_level on; below it (level 0 always: a few thousand faces, which set the
       // large structure) it searches all candidates with its (1 + e) bound.
+      // With a coherence bias (options.coherence > 0), from level 1 on, every face prefers the
+      // best of its coherent candidates unless the best overall is closer by more than
+      // (1 + 2^(k - (K-1)) kappa)^2 in squared distance (Hertzmann et al. 2001, section 3.2: the
+      // bias shrinks towards coarse levels), so that coherent pieces of the sample are copied
+      // whole (Ashikhmin 2001).
+      const bool biased = opt.coherence > 0 && k >= 1 && !passes[pi].two_level && !oriented;
       std::unique_ptr<CoherenceTable> coherence;
-      if (opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level &&
-          !oriented)
+      if ((opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level &&
+           !oriented) ||
+          biased)
         coherence = std::make_unique<CoherenceTable>(ex, k);
       MatchingPass mp;
       mp.reads = &N;
+      if (biased) {
+        const double b = 1.0 + std::ldexp(opt.coherence, k - (K - 1));
+        mp.coherence_factor = b * b;
+      }
       if (passes[pi].two_level)
         mp.build_query = [&](Index f, Query& q) { build_two_level_query(N, N12, G, R.G[k - 1], f, q); };
       else

@@ -64,6 +64,11 @@ struct SynthesisOptions {
   /// all but the coarsest, the fastest; K - 1 keeps the coarse levels' structure closer to
   /// the exact result at more time (docs/search.md, "Approximate search").
   int coherent_from_level = 1;
+  /// The coherence bias kappa (Hertzmann et al. 2001; Ashikhmin 2001), 0: off (the paper).
+  /// From level 1 on, a face takes the best of its coherent candidates (coherence.h) unless the
+  /// best overall is closer by more than (1 + 2^(k - (K-1)) kappa)^2 in squared distance.
+  /// Keeps elements whole (docs/method.md "Structure"); the search stays exact.
+  double coherence = 0;
   /// Called every `progress_every` faces and at the end of each level (from the calling thread).
   ProgressCallback progress;
   std::int64_t progress_every = 2048;
