@@ -16,7 +16,7 @@ LEVELS=${LEVELS:-4}
 PLANE=${PLANE:-160}
 SAMPLE=${SAMPLE:-128}
 TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
-CONFIGS=${CONFIGS:-"paper=--method paper;structure=--method structure"}
+CONFIGS=${CONFIGS:-"paper=--method paper;coherent=--coherence 1 --passes 2"}
 OUT=${OUT:-$BUILD/structure_quality.md}
 for f in "$CLI" "$TOOL"; do
   [ -x "$f" ] || { echo "structure-quality: $f is missing; run 'make build' first" >&2; exit 1; }
