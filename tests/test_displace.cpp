@@ -78,30 +78,6 @@ TriMesh hemisphere(double r, int rings, int segments) {
   return m;
 }
 
-// A closed unit cube [0,1]^3, each side an n x n grid of squares cut into two triangles.
-TriMesh grid_cube(int n) {
-  TriMesh m;
-  std::map<std::tuple<long, long, long>, Index> index;
-  auto vertex = [&](const Vec3& p) {
-    const auto key = std::make_tuple(std::lround(p.x * n), std::lround(p.y * n), std::lround(p.z * n));
-    auto it = index.find(key);
-    if (it != index.end()) return it->second;
-    m.positions.push_back(p);
-    return index[key] = m.num_vertices() - 1;
-  };
-  const Vec3 sides[6][3] = {{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}},
-                            {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}}, {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}},
-                            {{0, 0, 0}, {0, 0, 1}, {0, 1, 0}}, {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
-  for (const auto& s : sides)
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) {
-        auto at = [&](int a, int b) { return vertex(s[0] + s[1] * (double(a) / n) + s[2] * (double(b) / n)); };
-        const Index p00 = at(i, j), p10 = at(i + 1, j), p01 = at(i, j + 1), p11 = at(i + 1, j + 1);
-        m.faces.push_back({p00, p10, p11});
-        m.faces.push_back({p00, p11, p01});
-      }
-  return m;
-}
 
 double point_segment_distance(const Vec3& p, const Vec3& a, const Vec3& b) {
   const Vec3 d = b - a;
@@ -209,7 +185,7 @@ TEST(Displace, MechHolesRimsStayOnTheInputRims) {
 // the new vertices on a crease edge onto the input's crease polylines, so every level is the
 // cube itself (butterfly alone rounds the edges off).
 TEST(Displace, CubeCreasesStaySharp) {
-  const TriMesh cube = grid_cube(12);
+  const TriMesh cube = test::grid_cube(12);
   const SurfaceReference ref(cube);
   EXPECT_EQ(ref.crease_edges(), 12 * 12);
   const Built b = build(cube, ref, 1200 * 16, 3);

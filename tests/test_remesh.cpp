@@ -37,32 +37,6 @@ double signed_volume6(const TriMesh& m) {
   return v;
 }
 
-// A closed unit cube [0,1]^3, each side an n x n grid of squares cut into two triangles,
-// counter-clockwise seen from outside.
-TriMesh grid_cube(int n) {
-  TriMesh m;
-  std::map<std::tuple<long, long, long>, Index> index;
-  auto vertex = [&](const Vec3& p) {
-    const auto key = std::make_tuple(std::lround(p.x * n), std::lround(p.y * n), std::lround(p.z * n));
-    auto it = index.find(key);
-    if (it != index.end()) return it->second;
-    m.positions.push_back(p);
-    return index[key] = m.num_vertices() - 1;
-  };
-  // Each side: origin o, in-plane axes u, v with u x v pointing outward.
-  const Vec3 sides[6][3] = {{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}},
-                            {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}}, {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}},
-                            {{0, 0, 0}, {0, 0, 1}, {0, 1, 0}}, {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
-  for (const auto& s : sides)
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; j < n; ++j) {
-        auto at = [&](int a, int b) { return vertex(s[0] + s[1] * (double(a) / n) + s[2] * (double(b) / n)); };
-        const Index p00 = at(i, j), p10 = at(i + 1, j), p01 = at(i, j + 1), p11 = at(i + 1, j + 1);
-        m.faces.push_back({p00, p10, p11});
-        m.faces.push_back({p00, p11, p01});
-      }
-  return m;
-}
 
 // Total length of the edges whose dihedral angle exceeds 60 degrees.
 double sharp_edge_length(const TriMesh& m) {
@@ -197,7 +171,7 @@ TEST(Remesh, StepsImproveOnCgal) {
 }
 
 TEST(Remesh, CubeKeepsCreasesAndCorners) {
-  const TriMesh cube = grid_cube(12);
+  const TriMesh cube = test::grid_cube(12);
   ASSERT_NEAR(sharp_edge_length(cube), 12.0, 1e-9);
   RemeshOptions opts;
   opts.target_faces = 1200;

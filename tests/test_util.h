@@ -6,6 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
+#include <tuple>
 #include <random>
 #include <sstream>
 #include <string>
@@ -43,6 +45,33 @@ class TempDir {
 inline std::string read_file(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// A closed unit cube [0,1]^3, each side an n x n grid of squares cut into two triangles,
+// counter-clockwise seen from outside.
+inline TriMesh grid_cube(int n) {
+  TriMesh m;
+  std::map<std::tuple<long, long, long>, Index> index;
+  auto vertex = [&](const Vec3& p) {
+    const auto key = std::make_tuple(std::lround(p.x * n), std::lround(p.y * n), std::lround(p.z * n));
+    auto it = index.find(key);
+    if (it != index.end()) return it->second;
+    m.positions.push_back(p);
+    return index[key] = m.num_vertices() - 1;
+  };
+  // Each side: origin o, in-plane axes u, v with u x v pointing outward.
+  const Vec3 sides[6][3] = {{{0, 0, 0}, {0, 1, 0}, {1, 0, 0}}, {{0, 0, 1}, {1, 0, 0}, {0, 1, 0}},
+                            {{0, 0, 0}, {1, 0, 0}, {0, 0, 1}}, {{0, 1, 0}, {0, 0, 1}, {1, 0, 0}},
+                            {{0, 0, 0}, {0, 0, 1}, {0, 1, 0}}, {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}};
+  for (const auto& s : sides)
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j) {
+        auto at = [&](int a, int b) { return vertex(s[0] + s[1] * (double(a) / n) + s[2] * (double(b) / n)); };
+        const Index p00 = at(i, j), p10 = at(i + 1, j), p01 = at(i, j + 1), p11 = at(i + 1, j + 1);
+        m.faces.push_back({p00, p10, p11});
+        m.faces.push_back({p00, p11, p01});
+      }
+  return m;
 }
 
 inline TriMesh octahedron() {

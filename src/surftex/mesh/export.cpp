@@ -65,6 +65,42 @@ void put_f32(std::string& out, float f) { put_u32(out, std::bit_cast<std::uint32
 
 double srgb_to_linear(double v) { return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4); }
 
+
+// The rest of a one-mesh GLB after its buffers and primitive: the material (with the base
+// colour texture `texture`, or none: -1), the mesh, its node, the scene; then written atomically.
+void finish_and_write_glb(tinygltf::Model& model, const tinygltf::Primitive& primitive, const TriMesh& mesh,
+                          int texture, const std::string& path) {
+  tinygltf::Material material;
+  material.name = "surftex";
+  if (texture >= 0) material.pbrMetallicRoughness.baseColorTexture.index = texture;
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  material.pbrMetallicRoughness.roughnessFactor = 0.8;
+  material.doubleSided = has_boundary(mesh);
+  model.materials.push_back(material);
+
+  tinygltf::Mesh gmesh;
+  gmesh.name = "surftex";
+  gmesh.primitives.push_back(primitive);
+  model.meshes.push_back(gmesh);
+
+  tinygltf::Node node;
+  node.name = "surftex";
+  node.mesh = 0;
+  model.nodes.push_back(node);
+
+  tinygltf::Scene scene;
+  scene.nodes.push_back(0);
+  model.scenes.push_back(scene);
+  model.defaultScene = 0;
+
+  write_file_atomically(path, [&](std::ostream& out) {
+    tinygltf::TinyGLTF writer;
+    if (!writer.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/false, /*writeBinary=*/true)) {
+      throw IoError("cannot write '" + path + "': tinygltf failed to serialise the model");
+    }
+  });
+}
+
 }  // namespace
 
 FaceColours to_face_colours(const FaceSignal& signal) {
@@ -206,34 +242,7 @@ void write_glb(const std::string& path, const TriMesh& mesh, const FaceColours& 
   primitive.material = 0;
   primitive.mode = TINYGLTF_MODE_TRIANGLES;
 
-  tinygltf::Material material;
-  material.name = "surftex";
-  material.pbrMetallicRoughness.metallicFactor = 0.0;
-  material.pbrMetallicRoughness.roughnessFactor = 0.8;
-  material.doubleSided = has_boundary(mesh);
-  model.materials.push_back(material);
-
-  tinygltf::Mesh gmesh;
-  gmesh.name = "surftex";
-  gmesh.primitives.push_back(primitive);
-  model.meshes.push_back(gmesh);
-
-  tinygltf::Node node;
-  node.name = "surftex";
-  node.mesh = 0;
-  model.nodes.push_back(node);
-
-  tinygltf::Scene scene;
-  scene.nodes.push_back(0);
-  model.scenes.push_back(scene);
-  model.defaultScene = 0;
-
-  write_file_atomically(path, [&](std::ostream& out) {
-    tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/false, /*writeBinary=*/true)) {
-      throw IoError("cannot write '" + path + "': tinygltf failed to serialise the model");
-    }
-  });
+  finish_and_write_glb(model, primitive, mesh, -1, path);
 }
 
 namespace {
@@ -419,33 +428,7 @@ void write_textured_glb(const std::string& path, const TriMesh& mesh, const Corn
   texture.source = 0;
   model.textures.push_back(texture);
 
-  tinygltf::Material material;
-  material.name = "surftex";
-  material.pbrMetallicRoughness.baseColorTexture.index = 0;
-  material.pbrMetallicRoughness.metallicFactor = 0.0;
-  material.pbrMetallicRoughness.roughnessFactor = 0.8;
-  material.doubleSided = has_boundary(mesh);
-  model.materials.push_back(material);
-
-  tinygltf::Mesh gmesh;
-  gmesh.name = "surftex";
-  gmesh.primitives.push_back(primitive);
-  model.meshes.push_back(gmesh);
-  tinygltf::Node node;
-  node.name = "surftex";
-  node.mesh = 0;
-  model.nodes.push_back(node);
-  tinygltf::Scene scene;
-  scene.nodes.push_back(0);
-  model.scenes.push_back(scene);
-  model.defaultScene = 0;
-
-  write_file_atomically(path, [&](std::ostream& out) {
-    tinygltf::TinyGLTF writer;
-    if (!writer.WriteGltfSceneToStream(&model, out, /*prettyPrint=*/false, /*writeBinary=*/true)) {
-      throw IoError("cannot write '" + path + "': tinygltf failed to serialise the model");
-    }
-  });
+  finish_and_write_glb(model, primitive, mesh, 0, path);
 }
 
 }  // namespace surftex
