@@ -56,11 +56,8 @@ std::vector<TriMesh> rebuild_levels(const TriMesh& finest, int levels, std::stri
 }
 
 bool detect_subdivision_rule(const TriMesh& coarse, const TriMesh& fine, SubdivisionRule* rule) {
-  Vec3 lo = fine.positions.empty() ? Vec3{} : fine.positions[0], hi = lo;
-  for (const Vec3& p : fine.positions) {
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-  }
+  Vec3 lo, hi;
+  bounding_box(fine, lo, hi);
   const double tol = 1e-5 * std::max(distance(lo, hi), 1e-30);
   const Connectivity conn(coarse);
   for (SubdivisionRule r : {SubdivisionRule::kButterfly, SubdivisionRule::kMidpoint}) {

@@ -140,12 +140,8 @@ OneSided distances(const std::vector<Vec3>& points, const TriangleSet& to) {
 }
 
 double bbox_diagonal(const TriMesh& m) {
-  if (m.positions.empty()) return 0;
-  Vec3 lo = m.positions[0], hi = lo;
-  for (const Vec3& p : m.positions) {
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-  }
+  Vec3 lo, hi;
+  bounding_box(m, lo, hi);
   return distance(lo, hi);
 }
 

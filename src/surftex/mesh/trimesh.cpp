@@ -168,6 +168,14 @@ std::vector<Index> Connectivity::face_components(Index* count) const {
   return label;
 }
 
+void bounding_box(const TriMesh& m, Vec3& lo, Vec3& hi) {
+  lo = hi = m.positions.empty() ? Vec3{} : m.positions[0];
+  for (const Vec3& p : m.positions) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+}
+
 Vec3 face_centroid(const TriMesh& m, Index f) {
   const auto& t = m.faces[f];
   return (m.positions[t[0]] + m.positions[t[1]] + m.positions[t[2]]) / 3.0;

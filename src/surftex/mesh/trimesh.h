@@ -70,6 +70,8 @@ class Connectivity {
 };
 
 /// Face centroid and area.
+/// The axis-aligned bounding box of all positions (lo = hi = origin for a mesh without any).
+void bounding_box(const TriMesh& m, Vec3& lo, Vec3& hi);
 Vec3 face_centroid(const TriMesh& m, Index f);
 double face_area(const TriMesh& m, Index f);
 Vec3 face_normal(const TriMesh& m, Index f);  // unit, zero for a degenerate face

@@ -7,11 +7,8 @@ namespace surftex {
 
 int unit_exponent(const TriMesh& mesh) {
   if (mesh.positions.empty()) return 0;
-  Vec3 lo = mesh.positions[0], hi = lo;
-  for (const Vec3& p : mesh.positions) {
-    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
-    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
-  }
+  Vec3 lo, hi;
+  bounding_box(mesh, lo, hi);
   // Halved before subtracting: hi - lo may overflow for coordinates near the double range.
   const double half = std::max({hi.x / 2 - lo.x / 2, hi.y / 2 - lo.y / 2, hi.z / 2 - lo.z / 2});
   if (!(half > 0) || !std::isfinite(half)) return 0;
