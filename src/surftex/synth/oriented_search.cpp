@@ -4,6 +4,8 @@
 #include <cmath>
 
 #include "surftex/core/error.h"
+#include "surftex/synth/search_approx.h"
+#include "surftex/synth/search_exact.h"
 
 namespace surftex {
 
@@ -146,6 +148,8 @@ OrientedSearch::OrientedSearch(const OrientedCandidates& cands, const HierarchyL
   for (std::size_t si = 0; si < S.size(); ++si) {
     if (!used[si]) continue;
     offset_[si] = static_cast<std::int64_t>(all_.refs.size());
+    used_offset_.push_back(offset_[si]);
+    used_subset_.push_back(static_cast<std::uint16_t>(si));
     for (std::size_t i = 0; i < S[si].set.size(); ++i) {
       all_.refs.push_back(S[si].set.refs[i]);
       shift_.push_back(static_cast<std::uint8_t>(cands.shift(S[si].offset + i)));
@@ -153,21 +157,45 @@ OrientedSearch::OrientedSearch(const OrientedCandidates& cands, const HierarchyL
   }
 }
 
+namespace {
+// The exact index under a subset's search, nullptr for a brute-force one (nothing to track).
+ExactSearch* exact_index(NeighbourSearch* s) {
+  if (auto* e = dynamic_cast<ExactSearch*>(s)) return e;
+  // ApproxSearch exposes its index const only; the index is its own non-const member, and
+  // track_counts is the documented non-const pass call (no search runs during it).
+  if (auto* a = dynamic_cast<ApproxSearch*>(s)) return const_cast<ExactSearch*>(&a->index());
+  return nullptr;
+}
+}  // namespace
+
+void OrientedSearch::begin_pass(const UsageCounter& usage) {
+  const std::uint32_t* counts = usage.counts().data();
+  for (std::size_t u = 0; u < used_subset_.size(); ++u)
+    if (ExactSearch* e = exact_index(c_->subsets()[used_subset_[u]].search.get())) e->track_counts(counts + used_offset_[u]);
+}
+
+void OrientedSearch::count_raised(std::size_t candidate) {
+  const auto it = std::upper_bound(used_offset_.begin(), used_offset_.end(), static_cast<std::int64_t>(candidate));
+  if (it == used_offset_.begin()) return;
+  const std::size_t u = static_cast<std::size_t>(it - used_offset_.begin()) - 1;
+  if (ExactSearch* e = exact_index(c_->subsets()[used_subset_[u]].search.get()))
+    e->count_raised(candidate - static_cast<std::size_t>(used_offset_[u]));
+}
+
+void OrientedSearch::end_pass() {
+  for (std::uint16_t si : used_subset_)
+    if (ExactSearch* e = exact_index(c_->subsets()[si].search.get())) e->track_counts(nullptr);
+}
+
 double OrientedSearch::mean_pairs() const {
   const std::size_t nf = start_.size() - 1;
   return nf ? static_cast<double>(pairs_.size()) / nf : 0;
 }
 
-void OrientedSearch::tag(Query& q, Index f) {
-  q.rotated.resize(static_cast<std::size_t>(3) * q.dim);
-  q.rotated.push_back(static_cast<float>(f % 4096));
-  q.rotated.push_back(static_cast<float>(f / 4096));
-}
-
 Match OrientedSearch::find(const Query& q, const Penalty& p) const {
   const std::size_t d = static_cast<std::size_t>(q.dim);
-  if (q.rotated.size() != 3 * d + 2) throw InvalidArgument("oriented search: the query carries no face tag");
-  const Index f = static_cast<Index>(q.rotated[3 * d]) + 4096 * static_cast<Index>(q.rotated[3 * d + 1]);
+  const Index f = q.face;
+  if (f < 0 || f + 1 >= static_cast<Index>(start_.size())) throw InvalidArgument("oriented search: the query names no face of the level");
   int n = 0;
   const Pair* pr = pairs(f, n);
   // One rotation's values in all three slots: the subset's search then measures that rotation

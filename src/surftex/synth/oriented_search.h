@@ -69,12 +69,15 @@ class OrientedSearch : public NeighbourSearch {
   // Match::candidate: its c_min is the least count among candidates a face can choose (a grid
   // that no face's direction uses would hold it at 0 and void the penalty's pruning).
 
-  /// Marks query q as the query of face f (two floats after the three rotations' values;
-  /// call after the query is built).
-  static void tag(Query& q, Index f);
-
-  /// The best allowed (candidate, rotation) of the face the query is tagged with.
+  /// The best allowed (candidate, rotation) of face q.face.
   Match find(const Query& q, const Penalty& p) const override;
+
+  /// The pass hooks, forwarded to the used subsets' exact (or approximate) searches: each
+  /// tracks its stretch of the level's counts (the pointer offset its queries' penalties carry),
+  /// and hears of the rises of its own candidates. Results do not change (search_exact.h).
+  void begin_pass(const UsageCounter& usage) override;
+  void count_raised(std::size_t candidate) override;
+  void end_pass() override;
 
   /// Mean over faces of the orientation error of their allowed pairs (degrees), and of the
   /// number of pairs (for stats and tests).
@@ -94,6 +97,8 @@ class OrientedSearch : public NeighbourSearch {
   const OrientedCandidates* c_;
   CandidateSet all_;
   std::vector<std::int64_t> offset_;  // per subset: first index in all_, -1 when no face uses it
+  std::vector<std::int64_t> used_offset_;  // the used subsets' offsets, increasing
+  std::vector<std::uint16_t> used_subset_;  // and their subsets
   std::vector<std::uint8_t> shift_;   // per index of all_
   std::vector<std::int64_t> start_;
   std::vector<Pair> pairs_;

@@ -29,6 +29,9 @@ struct Query {
   /// weight[r * dim + t]: 1 where the value exists, 0 for a wild card.
   std::vector<float> weight;
   bool has_wildcards = false;
+  /// The synthesis face asked for (the oriented search reads its allowed orientations by it;
+  /// other searches ignore it). -1: none.
+  Index face = -1;
 };
 
 /// How the count of past choices scales distances: factor_sq[delta] multiplies the raw

@@ -391,7 +391,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       else
         mp.build_query = [&](Index f, Query& q) {
           build_query(N, G, f, q);
-          if (osearch) OrientedSearch::tag(q, f);
+          q.face = f;
         };
       if (coherence)
         mp.candidates_of = [&](Index f, std::vector<std::int64_t>& among) { coherence->candidates(N, src, f, among); };
