@@ -77,5 +77,9 @@ inline void check_counts(const std::string& path, std::uintmax_t vertices, std::
 /// CGAL translation unit), with checks before and after that catch what CGAL misses.
 void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup);
 void read_off(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup);
+/// The checks of a PLY header (`head`: the file's first bytes) that CGAL's PLY reader needs
+/// before it parses (fuzzing found crashes without them); throws FormatError (fail).
+void check_ply_header(const std::string& path, const std::string& head, std::uintmax_t file_size,
+                      const InputLimits& limits);
 
 }  // namespace surftex::io_detail

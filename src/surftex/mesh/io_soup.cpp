@@ -48,6 +48,8 @@ void add_points(const std::string& path, const std::vector<CgalPoint>& points, S
   for (const auto& p : points) soup.positions.emplace_back(p.x(), p.y(), p.z());
 }
 
+}  // namespace
+
 // ---- PLY (CGAL) ------------------------------------------------------------------------------
 
 /// Checks the header lines before CGAL parses them: CGAL's PLY_reader::init dereferences the
@@ -188,8 +190,6 @@ void check_ply_header(const std::string& path, const std::string& head, std::uin
   }
   fail(path, "no 'end_header' line in the first 64 KiB (header cut off, or not a PLY file)", "re-export the file");
 }
-
-}  // namespace
 
 void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup) {
   const std::string head = read_bytes(path, 0, 1 << 16);

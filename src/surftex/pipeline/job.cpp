@@ -111,6 +111,8 @@ void validate(const SynthJob& job) {
     check_symmetry(d.symmetry);
     if (d.kind == DirectionKind::kAngle && !job.plane)
       throw InvalidArgument("--direction DEG applies to --plane N; on a mesh use x, y, z or a FILE of vectors");
+    if (d.vertex_count >= 0 && job.plane)
+      throw InvalidArgument("--direction FILE.ply holds one vector per vertex of an input mesh: use it with --mesh");
     const Method m = job.synthesis.method;
     if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement)
       throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) + ")");
@@ -148,6 +150,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     surface = std::move(md.mesh);
     surface_uvs = std::move(md.corner_uvs);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
+    check_vertex_count(job.synthesis.direction, mr.raw_vertices);
   }
   // A mesh in absurd units (1e30 across, or 1e-30) is worked on scaled by 2^-unit, exactly, and
   // every output mapped back (mesh/units.h); ordinary meshes have unit == 0.
@@ -216,7 +219,11 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
   const bool prepared = !A.searches.level.empty() || !A.searches.oriented.empty();
-  const SynthesisResult R = synthesize(ex, target, target_ops, job.synthesis, prepared ? &A.searches : nullptr);
+  // (the user's direction vectors sit in the mesh's own units: scaled as the mesh was)
+  SynthesisOptions so = job.synthesis;
+  for (DirectionVector& v : so.direction.vectors)
+    v.point = {std::ldexp(v.point.x, -unit), std::ldexp(v.point.y, -unit), std::ldexp(v.point.z, -unit)};
+  const SynthesisResult R = synthesize(ex, target, target_ops, so, prepared ? &A.searches : nullptr);
   st.seconds.synthesis = seconds_since(t0);
 
   st.levels = K;

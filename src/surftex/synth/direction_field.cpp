@@ -1,6 +1,9 @@
 #include "surftex/synth/direction_field.h"
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
+#include <limits>
 #include <cmath>
 #include <complex>
 #include <fstream>
@@ -78,6 +81,148 @@ void sweep(const HierarchyLevel& L, const LevelFrames& F, const std::vector<C>& 
     z.swap(next);
   }
 }
+// The finest face nearest a point (by centroid; ties to the lowest index, as a scan in index
+// order gives): a uniform grid of about one centroid per cell, searched in growing shells.
+class CentroidGrid {
+ public:
+  explicit CentroidGrid(const HierarchyLevel& L) : L_(L) {
+    const Index nf = L.num_faces();
+    lo_ = hi_ = L.centroid[0];
+    for (const Vec3& c : L.centroid) {
+      lo_ = {std::min(lo_.x, c.x), std::min(lo_.y, c.y), std::min(lo_.z, c.z)};
+      hi_ = {std::max(hi_.x, c.x), std::max(hi_.y, c.y), std::max(hi_.z, c.z)};
+    }
+    const Vec3 ext = hi_ - lo_;
+    // Cells of side (extent product / faces)^(1 / d) over the d axes the centroids span (a
+    // plane spans two), so about one centroid per cell.
+    const double eps = 1e-9 * norm(ext);
+    double prod = 1;
+    int d = 0;
+    for (int a = 0; a < 3; ++a)
+      if (comp(ext, a) > eps) prod *= comp(ext, a), ++d;
+    cell_ = d == 0 ? 1.0 : std::max(std::pow(prod / std::max<Index>(nf, 1), 1.0 / d), 1e-300);
+    for (int a = 0; a < 3; ++a) n_[a] = static_cast<int>(std::clamp(comp(ext, a) / cell_ + 1.0, 1.0, 4096.0));
+    start_.assign(static_cast<std::size_t>(n_[0]) * n_[1] * n_[2] + 1, 0);
+    std::vector<std::size_t> cell_of(nf);
+    for (Index f = 0; f < nf; ++f) ++start_[(cell_of[f] = flat(L.centroid[f])) + 1];
+    for (std::size_t i = 1; i < start_.size(); ++i) start_[i] += start_[i - 1];
+    faces_.resize(nf);
+    std::vector<std::size_t> fill(start_.begin(), start_.end() - 1);
+    for (Index f = 0; f < nf; ++f) faces_[fill[cell_of[f]]++] = f;  // in index order per cell
+  }
+
+  Index nearest(const Vec3& p) const {
+    int c[3];
+    for (int a = 0; a < 3; ++a) c[a] = coord(p, a);
+    Index best = -1;
+    double bd = std::numeric_limits<double>::infinity();
+    const int max_r = std::max({n_[0], n_[1], n_[2]});
+    for (int r = 0; r <= max_r; ++r) {
+      // Every point outside shell r - 1 is at least (r - 1) cells away from p's cell.
+      if (best >= 0 && (r - 1) * cell_ > bd) break;
+      for (int i = c[0] - r; i <= c[0] + r; ++i)
+        for (int j = c[1] - r; j <= c[1] + r; ++j)
+          for (int k = c[2] - r; k <= c[2] + r; ++k) {
+            if (std::max({std::abs(i - c[0]), std::abs(j - c[1]), std::abs(k - c[2])}) != r) continue;
+            if (i < 0 || j < 0 || k < 0 || i >= n_[0] || j >= n_[1] || k >= n_[2]) continue;
+            const std::size_t cell = (static_cast<std::size_t>(i) * n_[1] + j) * n_[2] + k;
+            for (std::size_t q = start_[cell]; q < start_[cell + 1]; ++q) {
+              const Index f = faces_[q];
+              const double d = distance(L_.centroid[f], p);
+              if (d < bd || (d == bd && f < best)) bd = d, best = f;
+            }
+          }
+    }
+    return best;
+  }
+
+ private:
+  static double comp(const Vec3& v, int a) { return a == 0 ? v.x : a == 1 ? v.y : v.z; }
+  int coord(const Vec3& p, int a) const {
+    const double t = std::floor((comp(p, a) - comp(lo_, a)) / cell_);
+    return static_cast<int>(std::clamp(t, 0.0, static_cast<double>(n_[a] - 1)));
+  }
+  std::size_t flat(const Vec3& p) const {
+    return (static_cast<std::size_t>(coord(p, 0)) * n_[1] + coord(p, 1)) * n_[2] + coord(p, 2);
+  }
+  const HierarchyLevel& L_;
+  Vec3 lo_, hi_;
+  double cell_ = 1;
+  int n_[3] = {1, 1, 1};
+  std::vector<std::size_t> start_;
+  std::vector<Index> faces_;
+};
+
+// Per-face curvature (Rusinkiewicz 2004, section 3): the second fundamental form in the face's
+// frame from the change of the vertex normals along its edges, then its principal direction of
+// smaller |curvature| (angle in the frame) and the anisotropy weight (direction_field.h).
+struct CurvatureData {
+  double angle = 0, weight = 0;
+};
+
+std::vector<CurvatureData> curvature_data(const HierarchyLevel& L, const LevelFrames& F) {
+  const Index nf = L.num_faces();
+  const auto& P = L.mesh.positions;
+  std::vector<Vec3> vn(P.size(), Vec3{0, 0, 0});
+  Vec3 lo = P[0], hi = P[0];
+  for (const Vec3& p : P) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  const double k0 = 1.0 / std::max(norm(hi - lo), 1e-300);
+  for (Index f = 0; f < nf; ++f) {  // area-weighted: the unnormalised cross product
+    const auto& t = L.mesh.faces[f];
+    const Vec3 c = cross(P[t[1]] - P[t[0]], P[t[2]] - P[t[0]]);
+    for (int i = 0; i < 3; ++i) vn[t[i]] = vn[t[i]] + c;
+  }
+  for (Vec3& v : vn) {
+    const double l = norm(v);
+    if (l > 0) v = v * (1.0 / l);
+  }
+  std::vector<CurvatureData> out(nf);
+  #pragma omp parallel for schedule(static)
+  for (Index f = 0; f < nf; ++f) {
+    const auto& t = L.mesh.faces[f];
+    const Vec3& u = F.e0[f];
+    const Vec3& v = F.e1[f];
+    // Unknowns (e, f, g); per edge i -> j two equations:
+    //   eu e + ev f = dn.u,   eu f + ev g = dn.v   (eu, ev: the edge in the frame).
+    double A[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}, b[3] = {0, 0, 0};
+    for (int i = 0; i < 3; ++i) {
+      const Index a = t[i], c = t[(i + 1) % 3];
+      const Vec3 e = P[c] - P[a], dn = vn[c] - vn[a];
+      const double eu = dot(e, u), ev = dot(e, v), nu = dot(dn, u), nv = dot(dn, v);
+      const double r1[3] = {eu, ev, 0}, r2[3] = {0, eu, ev};
+      for (int p = 0; p < 3; ++p) {
+        for (int q = 0; q < 3; ++q) A[p][q] += r1[p] * r1[q] + r2[p] * r2[q];
+        b[p] += r1[p] * nu + r2[p] * nv;
+      }
+    }
+    // Cramer's rule on the 3 x 3 normal equations.
+    auto det3 = [](const double M[3][3]) {
+      return M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+             M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0]);
+    };
+    const double d = det3(A);
+    if (!(std::abs(d) > 1e-300)) continue;
+    double x[3];
+    for (int col = 0; col < 3; ++col) {
+      double M[3][3];
+      for (int p = 0; p < 3; ++p)
+        for (int q = 0; q < 3; ++q) M[p][q] = q == col ? b[p] : A[p][q];
+      x[col] = det3(M) / d;
+    }
+    const double e = x[0], ff = x[1], g = x[2];
+    const double m = 0.5 * (e + g), r = std::hypot(0.5 * (e - g), ff);
+    const double k1 = m + r, k2 = m - r;          // k1 along theta1, k2 across it
+    const double theta1 = 0.5 * std::atan2(2 * ff, e - g);
+    const bool first_smaller = std::abs(k1) < std::abs(k2);
+    const double ks = first_smaller ? std::abs(k1) : std::abs(k2), kb = first_smaller ? std::abs(k2) : std::abs(k1);
+    out[f].angle = first_smaller ? theta1 : theta1 + 0.5 * kPi;
+    out[f].weight = (kb - ks) / (kb + ks + k0);
+  }
+  return out;
+}
 }  // namespace
 
 void check_symmetry(int s) {
@@ -90,6 +235,10 @@ DirectionSpec parse_direction(const std::string& arg, int symmetry) {
   check_symmetry(symmetry);
   DirectionSpec s;
   s.symmetry = symmetry;
+  if (arg == "curvature") {
+    s.kind = DirectionKind::kCurvature;
+    return s;
+  }
   if (arg == "x" || arg == "y" || arg == "z") {
     s.kind = DirectionKind::kAxis;
     s.axis = arg[0] - 'x';
@@ -108,7 +257,19 @@ DirectionSpec parse_direction(const std::string& arg, int symmetry) {
   std::ifstream in(arg, std::ios::binary);
   if (!in)
     throw InvalidArgument("--direction '" + arg +
-                          "': not x, y, z, a number of degrees, nor a readable JSON file of {point, vector} entries");
+                          "': not x, y, z, curvature, a number of degrees, nor a readable JSON file of {point, vector} "
+                          "entries or PLY of per-vertex vx vy vz");
+  if (arg.size() > 4) {
+    std::string ext = arg.substr(arg.size() - 4);
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == ".ply") {
+      in.close();
+      s.vectors = read_ply_vertex_vectors(arg, &s.vertex_count);
+      if (s.vectors.empty()) throw FormatError("--direction " + arg + ": every vertex's vector (vx, vy, vz) is zero");
+      s.kind = DirectionKind::kVectors;
+      return s;
+    }
+  }
   std::stringstream ss;
   ss << in.rdbuf();
   const std::string what = "--direction " + arg + ": ";
@@ -135,6 +296,13 @@ DirectionSpec parse_direction(const std::string& arg, int symmetry) {
   }
   s.kind = DirectionKind::kVectors;
   return s;
+}
+
+void check_vertex_count(const DirectionSpec& spec, std::int64_t mesh_vertices) {
+  if (spec.vertex_count >= 0 && spec.vertex_count != mesh_vertices)
+    throw InvalidArgument("--direction: the PLY of vectors has " + std::to_string(spec.vertex_count) +
+                          " vertices, the input mesh " + std::to_string(mesh_vertices) +
+                          "; give one vector per vertex of the input, in its order");
 }
 
 void face_frame(const HierarchyLevel& L, Index f, Vec3& e0, Vec3& e1, Vec3& n) {
@@ -194,17 +362,20 @@ DirectionField compute_direction_field(const FaceHierarchy& H, const DirectionSp
       a = {std::cos(r), std::sin(r), 0.0};
     }
     for (Index f = 0; f < nff; ++f) put(f, a, 1.0);
+  } else if (spec.kind == DirectionKind::kCurvature) {
+    if (n % 2) throw InvalidArgument("--direction curvature: principal directions have no sign; use --symmetry 2, 4 or 6");
+    const std::vector<CurvatureData> cd = curvature_data(fine, F[K - 1]);
+    bool any = false;
+    for (Index f = 0; f < nff; ++f)
+      if (cd[f].weight > 0) {
+        D[K - 1][f] = std::polar(cd[f].weight, n * cd[f].angle);
+        any = true;
+      }
+    if (!any) throw InvalidArgument("--direction curvature: the surface is flat (or equally curved) everywhere; give x, y, z or a FILE");
   } else {
     if (spec.vectors.empty()) throw InvalidArgument("--direction FILE: the file holds no vectors");
-    for (const DirectionVector& dv : spec.vectors) {
-      Index best = 0;
-      double bd = distance(fine.centroid[0], dv.point);
-      for (Index f = 1; f < nff; ++f) {
-        const double d = distance(fine.centroid[f], dv.point);
-        if (d < bd) bd = d, best = f;
-      }
-      put(best, dv.vector, 1.0);
-    }
+    const CentroidGrid grid(fine);
+    for (const DirectionVector& dv : spec.vectors) put(grid.nearest(dv.point), dv.vector, 1.0);
   }
 
   // Pull (Turk 2001): a parent sums its children's data, carried into its frame by the angle

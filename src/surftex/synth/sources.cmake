@@ -17,3 +17,5 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/direction_field.cpp
   src/surftex/synth/oriented_search.cpp
 )
+# direction_ply.cpp: --direction FILE.ply (CGAL's PLY reader), in the one CGAL unity unit.
+list(APPEND SURFTEX_CGAL_SOURCES src/surftex/synth/direction_ply.cpp)
