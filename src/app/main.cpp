@@ -177,9 +177,9 @@ int main(int argc, char** argv) {
   eval->add_option("--neighbourhood", eval_nsizes, "faces per neighbourhood, as given to synth");
   eval->add_option("--queries", ejob.options.max_queries, "neighbourhood error: at most N result faces per level (0: all)")
       ->capture_default_str();
-  double eval_direction = 0;
-  auto* o_eval_direction = eval->add_option("--direction", eval_direction,
-                                            "planar results: the --direction DEG of the run (orientation error against it)");
+  std::string eval_direction;
+  eval->add_option("--direction", eval_direction,
+                   "the --direction of the run: DEG for planar results, x|y|z|FILE|curvature for meshes (orientation)");
   eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->capture_default_str();
   eval->add_flag("--json", eval_json, "print JSON");
   add_limits(eval, ejob.limits);
@@ -211,7 +211,10 @@ int main(int argc, char** argv) {
       job.neighbourhood_sizes = nsizes;
       job.synthesis.method = surftex::parse_method(method);
       job.synthesis.search = surftex::parse_search_kind(search);
-      if (!direction.empty()) job.synthesis.direction = surftex::parse_direction(direction, symmetry);
+      // (curvature's principal directions have no sign: a 2-direction field unless told otherwise)
+      if (!direction.empty())
+        job.synthesis.direction =
+            surftex::parse_direction(direction, direction == "curvature" && !o_symmetry->count() ? 2 : symmetry);
       else if (o_symmetry->count()) throw surftex::InvalidArgument("--symmetry applies with --direction");
       return run_synth(job, quiet);
     }
@@ -223,9 +226,10 @@ int main(int argc, char** argv) {
       if (!eval_stats.empty()) ejob.stats = eval_stats;
       if (o_eval_levels->count()) ejob.levels = eval_levels;
       ejob.neighbourhood_sizes = eval_nsizes;
-      if (o_eval_direction->count()) {
-        if (!std::isfinite(eval_direction)) throw surftex::InvalidArgument("eval --direction must be a finite number of degrees");
-        ejob.options.direction_deg = eval_direction;
+      if (!eval_direction.empty()) {
+        const surftex::DirectionSpec d = surftex::parse_direction(eval_direction, 2);
+        if (d.kind == surftex::DirectionKind::kAngle) ejob.options.direction_deg = d.angle_deg;
+        else ejob.options.mesh_direction = d;
       }
       return run_eval(ejob, eval_json);
     }

@@ -159,9 +159,19 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
       rep.warnings.push_back("element-size error not measured: the result (" + std::to_string(result.image.width) +
                              " px) is smaller than the sample (" + std::to_string(ex.image().width) + " px)");
     }
+    if (options.mesh_direction.enabled())
+      throw InvalidArgument("eval --direction x, y, z, FILE or curvature applies to mesh results; for an image give DEG");
     rep.orientation = compare_orientation(result.image, ex.image(), options.direction_deg);
   } else {
     rep.histogram_w1 = 255.0 * histogram_w1(rv, rw, sample_px, {});
+    if (options.direction_deg)
+      throw InvalidArgument("eval --direction DEG applies to planar results; for a mesh give x, y, z, FILE or curvature");
+    if (options.mesh_direction.enabled()) {
+      DirectionSpec d = options.mesh_direction;
+      d.symmetry = 2;
+      const DirectionField field = compute_direction_field(H, d);
+      rep.orientation = compare_mesh_orientation(H.finest(), result.signals.front(), field.angle[top], ex.image());
+    }
   }
   const ColourHistogram hr = colour_histogram(rv, rw, options.emd_bins), hs = colour_histogram(sv, sw, options.emd_bins);
   rep.emd_bins = options.emd_bins;

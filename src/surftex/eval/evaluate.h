@@ -14,6 +14,7 @@
 #include "surftex/eval/result.h"
 #include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
+#include "surftex/synth/direction_field.h"
 #include "surftex/synth/search.h"
 
 namespace surftex {
@@ -28,6 +29,10 @@ struct EvalOptions {
   /// Image results: the --direction DEG the result was asked for (the orientation error is
   /// measured against the sample's angle turned by it; none: against the sample's own).
   std::optional<double> direction_deg;
+  /// Mesh results: the --direction of the run (x, y, z, FILE, curvature); the field is
+  /// computed on the result's hierarchy as a 2-direction field (stripes have no sign) and the
+  /// orientation is measured in its frames (compare_mesh_orientation). kNone: not measured.
+  DirectionSpec mesh_direction;
 };
 
 inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -61,7 +66,8 @@ struct EvalReport {
   /// Image results only (NaN for meshes): the element-size error (eval/elements.h).
   double element_size_error = kNaN;
   ElementReport elements;
-  /// Image results only: structure-tensor orientation of result and sample (eval/orientation.h).
+  /// Structure-tensor orientation of result and sample (eval/orientation.h): image results
+  /// always, mesh results with EvalOptions::mesh_direction (in the field's frames).
   std::optional<OrientationReport> orientation;
   double histogram_emd_rgb = kNaN;  ///< 0-255 units
   int emd_bins = 0;

@@ -61,6 +61,81 @@ StructureOrientation structure_orientation(const Image& img) {
   return o;
 }
 
+namespace {
+StructureOrientation from_tensor(double xx, double xy, double yy) {
+  StructureOrientation o;
+  const double tr = xx + yy;
+  if (!(tr > 0)) return o;
+  o.coherence = std::sqrt((xx - yy) * (xx - yy) + 4 * xy * xy) / tr;
+  o.angle_deg = wrap180(0.5 * std::atan2(2 * xy, xx - yy) * kDeg + 90.0);
+  return o;
+}
+}  // namespace
+
+StructureOrientation mesh_structure_orientation(const HierarchyLevel& L, const FaceSignal& colours,
+                                                const std::vector<float>& field_angle) {
+  const Index nf = L.num_faces();
+  if (colours.size() != static_cast<std::size_t>(nf) || field_angle.size() != static_cast<std::size_t>(nf))
+    throw InvalidArgument("mesh orientation: the colours or the field do not match the mesh's faces");
+  // Faces around each vertex (CSR).
+  const std::size_t nv = L.mesh.positions.size();
+  std::vector<std::int64_t> start(nv + 1, 0);
+  for (const auto& t : L.mesh.faces)
+    for (int i = 0; i < 3; ++i) ++start[static_cast<std::size_t>(t[i]) + 1];
+  for (std::size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
+  std::vector<Index> around(static_cast<std::size_t>(start[nv]));
+  {
+    std::vector<std::int64_t> fill(start.begin(), start.end() - 1);
+    for (Index f = 0; f < nf; ++f)
+      for (int i = 0; i < 3; ++i) around[static_cast<std::size_t>(fill[L.mesh.faces[f][i]]++)] = f;
+  }
+  auto grey = [&](Index f) { return (static_cast<double>(colours[f][0]) + colours[f][1] + colours[f][2]) / 3.0; };
+  double xx = 0, xy = 0, yy = 0;
+  #pragma omp parallel for schedule(static) reduction(+ : xx, xy, yy)
+  for (Index f = 0; f < nf; ++f) {
+    const float a = field_angle[f];
+    if (std::isnan(a)) continue;
+    const Vec3 n = face_normal(L.mesh, f);
+    const auto& t = L.mesh.faces[f];
+    Vec3 e0 = (L.mesh.positions[t[0]] + L.mesh.positions[t[1]]) * 0.5 - L.centroid[f];
+    e0 = normalized(e0 - n * dot(e0, n));  // face_frame's e0 (synth/direction_field.h)
+    const Vec3 e1 = cross(n, e0);
+    const Vec3 u = e0 * std::cos(a) + e1 * std::sin(a), v = cross(n, u);
+    // Normal equations of the least-squares gradient; a face shared by two corners counts once
+    // per corner, which weighs the edge neighbours double (as a 1-ring stencil should).
+    double a11 = 0, a12 = 0, a22 = 0, b1 = 0, b2 = 0;
+    const double gf = grey(f);
+    for (int i = 0; i < 3; ++i)
+      for (std::int64_t j = start[t[i]]; j < start[t[i] + 1]; ++j) {
+        const Index g = around[static_cast<std::size_t>(j)];
+        if (g == f) continue;
+        const Vec3 d = L.centroid[g] - L.centroid[f];
+        const double du = dot(d, u), dv = dot(d, v), dy = grey(g) - gf;
+        a11 += du * du, a12 += du * dv, a22 += dv * dv, b1 += du * dy, b2 += dv * dy;
+      }
+    const double det = a11 * a22 - a12 * a12;
+    if (!(det > 1e-12 * (a11 + a22) * (a11 + a22))) continue;
+    const double gx = (a22 * b1 - a12 * b2) / det, gy = (a11 * b2 - a12 * b1) / det;
+    const double w = L.area[f];
+    xx += w * gx * gx, xy += w * gx * gy, yy += w * gy * gy;
+  }
+  return from_tensor(xx, xy, yy);
+}
+
+OrientationReport compare_mesh_orientation(const HierarchyLevel& level, const FaceSignal& colours,
+                                           const std::vector<float>& field_angle, const Image& sample) {
+  const StructureOrientation r = mesh_structure_orientation(level, colours, field_angle), s = structure_orientation(sample);
+  OrientationReport o;
+  o.angle_deg_result = r.angle_deg;
+  o.angle_deg_sample = s.angle_deg;
+  o.coherence_result = r.coherence;
+  o.coherence_sample = s.coherence;
+  o.coherence_ratio = s.coherence > 0 ? r.coherence / s.coherence : 0;
+  const double e = wrap180(r.angle_deg - s.angle_deg);
+  o.angle_error_deg = std::min(e, 180.0 - e);
+  return o;
+}
+
 OrientationReport compare_orientation(const Image& result, const Image& sample, std::optional<double> asked_deg) {
   const StructureOrientation r = structure_orientation(result), s = structure_orientation(sample);
   OrientationReport o;

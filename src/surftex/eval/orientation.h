@@ -12,6 +12,7 @@
 
 #include <optional>
 
+#include "surftex/hierarchy/face_hierarchy.h"
 #include "surftex/image/image.h"
 
 namespace surftex {
@@ -33,5 +34,22 @@ struct OrientationReport {
 };
 
 OrientationReport compare_orientation(const Image& result, const Image& sample, std::optional<double> asked_deg);
+
+/// The same measure on a mesh, in the frame the direction field gives each face
+/// (docs/direction.md "How it is measured"): per face f with a defined field angle a_f, the
+/// frame u = the field's direction (the sample's rightward axis), v = n x u; the grey gradient
+/// there is the least-squares fit of grey(g) - grey(f) = grad . (c_g - c_f) over the faces g
+/// sharing a vertex with f (centroid offsets projected onto f's tangent plane). The tensor
+/// J = sum over faces of area * grad grad^T, accumulated in these frames, gives angle and
+/// coherence as on an image: the angle is the stripes' direction relative to the field, as the
+/// sample's is relative to its rightward axis. Faces without a field angle (NaN) or with a
+/// degenerate fit are left out. 	hrow InvalidArgument sizes that do not match the level.
+StructureOrientation mesh_structure_orientation(const HierarchyLevel& level, const FaceSignal& colours,
+                                                const std::vector<float>& field_angle);
+
+/// A mesh result against the sample: mesh_structure_orientation against structure_orientation
+/// of the sample (asked_deg stays empty: the field is the asked direction).
+OrientationReport compare_mesh_orientation(const HierarchyLevel& level, const FaceSignal& colours,
+                                           const std::vector<float>& field_angle, const Image& sample);
 
 }  // namespace surftex
