@@ -365,3 +365,168 @@ TEST(DirectionInput, CliGivesOneLineErrorsAndWritesNothing) {
     EXPECT_FALSE(std::filesystem::exists(out)) << args;
   }
 }
+
+// ---- meshes: curvature fields, per-vertex PLY vectors, the orientation measure on a mesh ----
+
+namespace {
+// An open cylinder about the y axis, radius 1, `around` x rows of near-equilateral triangles
+// (odd rows offset by half a step), counter-clockwise seen from outside (bench_direction's).
+TriMesh cylinder(int around, double height) {
+  const double step = 2 * kPi / around;
+  const int rows = static_cast<int>(std::lround(height / (step * std::sqrt(3.0) / 2)));
+  TriMesh m;
+  for (int j = 0; j <= rows; ++j)
+    for (int i = 0; i < around; ++i) {
+      const double t = (i + 0.5 * (j & 1)) * step;
+      m.positions.push_back({std::cos(t), j * height / rows, std::sin(t)});
+    }
+  auto v = [&](int i, int j) { return static_cast<Index>(j * around + (i % around + around) % around); };
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < around; ++i) {
+      const int d = j & 1;
+      m.faces.push_back({v(i, j), v(i + d, j + 1), v(i + 1, j)});
+      m.faces.push_back({v(i + 1, j), v(i + d, j + 1), v(i + 1 + d, j + 1)});
+    }
+  for (auto& f : m.faces) {
+    const Vec3 c = (m.positions[f[0]] + m.positions[f[1]] + m.positions[f[2]]) / 3.0;
+    const Vec3 n = cross(m.positions[f[1]] - m.positions[f[0]], m.positions[f[2]] - m.positions[f[0]]);
+    if (dot(n, Vec3{c.x, 0, c.z}) < 0) std::swap(f[1], f[2]);
+  }
+  return m;
+}
+
+DirectionSpec axis_spec(int axis, int symmetry) {
+  DirectionSpec s;
+  s.kind = DirectionKind::kAxis;
+  s.axis = axis;
+  s.symmetry = symmetry;
+  return s;
+}
+}  // namespace
+
+TEST(DirectionField, CurvatureFollowsACylindersAxis) {
+  const FaceHierarchy H = FaceHierarchy::from_base(cylinder(16, 3.0), 3, SubdivisionRule::kButterfly);
+  DirectionSpec s;
+  s.kind = DirectionKind::kCurvature;
+  s.symmetry = 2;
+  const DirectionField F = compute_direction_field(H, s);
+  const HierarchyLevel& L = H.finest();
+  int along = 0;
+  for (Index f = 0; f < L.num_faces(); ++f)
+    if (std::abs(F.vector(H, H.num_levels() - 1, f).y) > std::cos(5 * kPi / 180)) ++along;
+  // Least curvature runs along the axis (the rims' faces, open boundary, may stray a little).
+  EXPECT_GT(along, 0.97 * L.num_faces()) << along << " of " << L.num_faces();
+  s.symmetry = 1;
+  EXPECT_THROW(compute_direction_field(H, s), InvalidArgument) << "principal directions have no sign";
+  s.symmetry = 4;
+  EXPECT_NO_THROW(compute_direction_field(H, s));
+  s.symmetry = 2;
+  EXPECT_THROW(compute_direction_field(plane_target(16, 2), s), InvalidArgument) << "a plane has no curvature";
+  EXPECT_EQ(parse_direction("curvature", 2).kind, DirectionKind::kCurvature);
+}
+
+TEST(DirectionInput, PlyVertexVectors) {
+  test::TempDir d;
+  auto write = [&](const std::string& name, const std::string& props, const std::string& rows, int n) {
+    std::ofstream(d.file(name)) << "ply\nformat ascii 1.0\nelement vertex " << n << "\n" << props
+                                << "element face 1\nproperty list uchar int vertex_indices\nend_header\n" << rows
+                                << "3 0 1 2\n";
+    return d.file(name);
+  };
+  const std::string fl = "property float x\nproperty float y\nproperty float z\n";
+  const std::string vfl = "property float vx\nproperty float vy\nproperty float vz\n";
+  const std::string rows = "0 0 0 1 0 0\n1 0 0 0 0 0\n0 1 0 0 2 0\n";
+  const DirectionSpec s = parse_direction(write("ok.ply", fl + vfl, rows, 3), 2);
+  EXPECT_EQ(s.kind, DirectionKind::kVectors);
+  EXPECT_EQ(s.vertex_count, 3);
+  ASSERT_EQ(s.vectors.size(), 2u) << "zero vectors are left out";
+  EXPECT_EQ(s.vectors[1].point.y, 1.0);
+  EXPECT_EQ(s.vectors[1].vector.y, 2.0);
+  // Double vectors, a property in between, upper-case extension.
+  const DirectionSpec t = parse_direction(
+      write("ok2.PLY", fl + "property uchar q\nproperty double vx\nproperty double vy\nproperty double vz\n",
+            "0 0 0 7 0 0 1\n1 0 0 7 0 0 1\n0 1 0 7 0 0 1\n", 3));
+  ASSERT_EQ(t.vectors.size(), 3u);
+  EXPECT_EQ(t.vectors[2].vector.z, 1.0);
+  EXPECT_NO_THROW(check_vertex_count(s, 3));
+  EXPECT_THROW(check_vertex_count(s, 4), InvalidArgument);
+  EXPECT_NO_THROW(check_vertex_count(parse_direction("y"), 4)) << "only a PLY has a vertex count";
+  EXPECT_THROW(parse_direction(write("novec.ply", fl, "0 0 0\n1 0 0\n0 1 0\n", 3)), FormatError);
+  EXPECT_THROW(parse_direction(write("mixed.ply", fl + "property float vx\nproperty double vy\nproperty float vz\n", rows, 3)),
+               FormatError);
+  EXPECT_THROW(parse_direction(write("int.ply", fl + "property int vx\nproperty int vy\nproperty int vz\n", rows, 3)),
+               FormatError);
+  EXPECT_THROW(parse_direction(write("short.ply", fl + vfl, "0 0 0 1 0 0\n", 3)), FormatError) << "truncated";
+  std::ofstream(d.file("zero.ply")) << "ply\nformat ascii 1.0\nelement vertex 1\n" << fl << vfl << "end_header\n0 0 0 0 0 0\n";
+  EXPECT_THROW(parse_direction(d.file("zero.ply")), FormatError);
+  std::ofstream(d.file("notply.ply")) << "solid x\n";
+  EXPECT_THROW(parse_direction(d.file("notply.ply")), FormatError);
+}
+
+TEST(DirectionInput, CliRefusesAPlyOfAnotherVertexCount) {
+  test::TempDir d;
+  std::ofstream(d.file("v.ply")) << "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\n"
+                                    "property float z\nproperty float vx\nproperty float vy\nproperty float vz\n"
+                                    "end_header\n0 0 0 1 0 0\n1 0 0 1 0 0\n";
+  const std::string out = d.file("out.ply");
+  const Outcome o = run_cli("synth --sample " + test::data_file("textures/wood_grain.png") + " --mesh " +
+                                test::data_file("meshes/sphere.obj") + " --direction " + d.file("v.ply") +
+                                " --symmetry 2 --faces 2000 --out " + out + " -q",
+                            d);
+  EXPECT_EQ(o.code, 1) << o.err;
+  EXPECT_NE(o.err.find("vertices"), std::string::npos) << o.err;
+  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(Orientation, MeshMeasureReadsStripesInTheFieldsFrame) {
+  const FaceHierarchy H = FaceHierarchy::from_base(cylinder(24, 4.0), 3, SubdivisionRule::kButterfly);
+  const HierarchyLevel& L = H.finest();
+  const DirectionField F = compute_direction_field(H, axis_spec(1, 2));  // u along the axis
+  for (int along : {0, 1}) {
+    FaceSignal s(L.num_faces());
+    for (Index f = 0; f < L.num_faces(); ++f) {
+      const Vec3& c = L.centroid[f];
+      // along: the value varies around the cylinder, so the stripes run along the axis (0
+      // degrees from the field); else it varies along the axis (stripes at 90).
+      const double x = along ? std::atan2(c.z, c.x) * 6 : c.y * 2 * kPi / 0.5;
+      const float v = static_cast<float>(0.5 + 0.5 * std::sin(x));
+      s[f] = {v, v, v};
+    }
+    const StructureOrientation o = mesh_structure_orientation(L, s, F.angle.back());
+    const double want = along ? 0.0 : 90.0;
+    EXPECT_LT(std::abs(std::remainder(o.angle_deg - want, 180.0)), 2.0) << along << ": " << o.angle_deg;
+    EXPECT_GT(o.coherence, 0.9) << along;
+  }
+  EXPECT_THROW(mesh_structure_orientation(L, FaceSignal(3), F.angle.back()), InvalidArgument);
+}
+
+TEST(OrientedSynthesis, CylinderGrainRunsAlongTheAxis) {
+  // A small trunk: wood grain with --direction y, measured in the field's frames (what eval
+  // reports for meshes), against the isotropic run. Can fail: the isotropic run's grain has no
+  // direction, and a field off by 90 degrees reads as an angle error of 90.
+  int K = 3;
+  const Image sample = sample_of("wood_grain.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  const FaceHierarchy H = FaceHierarchy::from_base(cylinder(20, 3.0), K, SubdivisionRule::kButterfly);
+  const PyramidOps ops(H);
+  const DirectionField F = compute_direction_field(H, axis_spec(1, 2));
+  SynthesisOptions o;
+  o.direction = axis_spec(1, 2);
+  eo.grid_angles = direction_grid_angles(o.direction);
+  const Exemplar ex(sample, eo);
+  const SynthesisResult R = synthesize(ex, H, ops, o);
+  const OrientationReport rep = compare_mesh_orientation(H.finest(), R.G.back(), F.angle.back(), sample);
+  EXPECT_LT(rep.angle_error_deg, 15.0) << "stripes at " << rep.angle_deg_result << " in the field's frame, sample "
+                                       << rep.angle_deg_sample;
+  EXPECT_GT(rep.coherence_ratio, 0.5);
+  ExemplarOptions eo_iso;
+  eo_iso.levels = K;
+  const Exemplar ex_iso(sample, eo_iso);
+  const SynthesisResult Ri = synthesize(ex_iso, H, ops, SynthesisOptions{});
+  const OrientationReport ri = compare_mesh_orientation(H.finest(), Ri.G.back(), F.angle.back(), sample);
+  EXPECT_LT(ri.coherence_ratio, 0.35) << "isotropic synthesis has no grain to measure";
+  std::printf("cylinder %d faces: oriented error %.1f deg, coherence ratio %.2f; isotropic %.2f\n", H.finest().num_faces(),
+              rep.angle_error_deg, rep.coherence_ratio, ri.coherence_ratio);
+}
