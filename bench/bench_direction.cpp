@@ -20,6 +20,7 @@
 #include "surftex/eval/orientation.h"
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/image/image.h"
+#include "surftex/synth/direction_field.h"
 #include "surftex/synth/synthesize.h"
 #include "surftex/synth/targets.h"
 
@@ -62,7 +63,7 @@ TriMesh cylinder(int around, double height) {
   return m;
 }
 
-// The cylinder's finest level unrolled: u = angle * radius, v = height, one pixel per `px`
+// The cylinder's finest level unrolled as seen from outside: u = -angle * radius, v = height, one pixel per `px`
 // mesh units; each pixel takes the face whose centroid falls in it (nearest filled pixel for
 // the few left empty).
 Image unroll(const HierarchyLevel& L, const FaceSignal& s, double px, double height) {
@@ -71,7 +72,9 @@ Image unroll(const HierarchyLevel& L, const FaceSignal& s, double px, double hei
   std::vector<char> filled(static_cast<std::size_t>(W) * H, 0);
   for (Index f = 0; f < L.num_faces(); ++f) {
     const Vec3& c = L.centroid[f];
-    double t = std::atan2(c.z, c.x);
+    // Seen from outside (normals outward, y up), the angle grows to the left: mirror it, or
+    // the unrolled image is the texture seen from inside (a mirror image).
+    double t = -std::atan2(c.z, c.x);
     if (t < 0) t += 2 * kPi;
     const int x = std::min(W - 1, static_cast<int>(t / px)), y = std::min(H - 1, static_cast<int>(c.y / px));
     img.at(x, H - 1 - y) = s[f];
@@ -181,6 +184,12 @@ int main(int argc, char** argv) {
               compare_orientation(unroll(cyl.finest(), rd2.first.G.back(), px, height), sample, 90.0)};
       std::fprintf(stderr, "cylinder %s: levels %s | iso %s\n", name.c_str(), levels_of(rd2.first).c_str(),
                    levels_of(ri2.first).c_str());
+      // The same runs measured as eval measures mesh results: in the field's frames.
+      const DirectionField field = compute_direction_field(cyl, o.direction);
+      const OrientationReport mi = compare_mesh_orientation(cyl.finest(), ri2.first.G.back(), field.angle.back(), sample);
+      const OrientationReport md = compare_mesh_orientation(cyl.finest(), rd2.first.G.back(), field.angle.back(), sample);
+      std::fprintf(stderr, "cylinder %s in the field's frames (eval): error %.2f deg, coherence ratio %.3f (iso %.3f)\n",
+                   name.c_str(), md.angle_error_deg, md.coherence_ratio, mi.coherence_ratio);
       print("cylinder " + std::to_string(cyl.finest().num_faces()) + " faces, --direction y (unrolled; asked = +90)",
             name, 90.0, c1, c2);
     }
