@@ -150,7 +150,10 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     surface = std::move(md.mesh);
     surface_uvs = std::move(md.corner_uvs);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
-    check_vertex_count(job.synthesis.direction, mr.raw_vertices);
+    // The input's vertices: as the file holds them, or as welded (an OBJ's corners come in
+    // split by their normals and UVs; welding joins them back).
+    if (job.synthesis.direction.vertex_count != mr.raw_vertices)
+      check_vertex_count(job.synthesis.direction, static_cast<std::int64_t>(surface.positions.size()));
   }
   // A mesh in absurd units (1e30 across, or 1e-30) is worked on scaled by 2^-unit, exactly, and
   // every output mapped back (mesh/units.h); ordinary meshes have unit == 0.
