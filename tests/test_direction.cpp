@@ -530,3 +530,34 @@ TEST(OrientedSynthesis, CylinderGrainRunsAlongTheAxis) {
   std::printf("cylinder %d faces: oriented error %.1f deg, coherence ratio %.2f; isotropic %.2f\n", H.finest().num_faces(),
               rep.angle_error_deg, rep.coherence_ratio, ri.coherence_ratio);
 }
+
+TEST(DirectionField, VectorsFarFromTheSurfaceFindTheirNearestFace) {
+  // The centroid grid's answer equals a scan's: a point far off the surface (and off the grid)
+  // and the centroid of the face a scan finds for it give the same field.
+  const FaceHierarchy H = sphere(3);
+  const HierarchyLevel& L = H.finest();
+  for (const Vec3 far : {Vec3{1e3, 3, -2}, Vec3{-0.2, 0.1, 40}, Vec3{0.05, 0.3, 0.1}}) {
+    Index best = 0;
+    for (Index f = 1; f < L.num_faces(); ++f)
+      if (distance(L.centroid[f], far) < distance(L.centroid[best], far)) best = f;
+    DirectionSpec a;
+    a.kind = DirectionKind::kVectors;
+    a.symmetry = 2;
+    a.vectors = {{far, Vec3{0, 1, 0}}};
+    DirectionSpec b = a;
+    b.vectors[0].point = L.centroid[best];
+    const DirectionField fa = compute_direction_field(H, a), fb = compute_direction_field(H, b);
+    EXPECT_EQ(fa.angle.back(), fb.angle.back()) << far.x << " " << far.y << " " << far.z;
+  }
+  // On a plane (the grid is flat) too.
+  const FaceHierarchy P = plane_target(32, 3);
+  DirectionSpec s;
+  s.kind = DirectionKind::kVectors;
+  s.vectors = {{Vec3{-500, 7, 3}, Vec3{1, 1, 0}}};
+  const DirectionField F = compute_direction_field(P, s);
+  for (Index f = 0; f < P.finest().num_faces(); ++f) {
+    const Vec3 v = F.vector(P, P.num_levels() - 1, f);
+    EXPECT_NEAR(v.x, std::sqrt(0.5), 1e-4);
+    EXPECT_NEAR(v.y, std::sqrt(0.5), 1e-4);
+  }
+}

@@ -116,15 +116,28 @@ class CentroidGrid {
     for (int a = 0; a < 3; ++a) c[a] = coord(p, a);
     Index best = -1;
     double bd = std::numeric_limits<double>::infinity();
-    const int max_r = std::max({n_[0], n_[1], n_[2]});
-    for (int r = 0; r <= max_r; ++r) {
-      // Every point outside shell r - 1 is at least (r - 1) cells away from p's cell.
-      if (best >= 0 && (r - 1) * cell_ > bd) break;
-      for (int i = c[0] - r; i <= c[0] + r; ++i)
-        for (int j = c[1] - r; j <= c[1] + r; ++j)
-          for (int k = c[2] - r; k <= c[2] + r; ++k) {
-            if (std::max({std::abs(i - c[0]), std::abs(j - c[1]), std::abs(k - c[2])}) != r) continue;
-            if (i < 0 || j < 0 || k < 0 || i >= n_[0] || j >= n_[1] || k >= n_[2]) continue;
+    for (int r = 0;; ++r) {
+      // Cells not visited yet lie outside the block of shells 0 .. r - 1: on some axis at or
+      // beyond index c - r or c + r, where cells exist. Their least distance to p bounds them.
+      double bound = std::numeric_limits<double>::infinity();
+      for (int a = 0; a < 3; ++a) {
+        if (c[a] - r >= 0) bound = std::min(bound, std::max(0.0, comp(p, a) - (comp(lo_, a) + (c[a] - r + 1) * cell_)));
+        if (c[a] + r <= n_[a] - 1) bound = std::min(bound, std::max(0.0, comp(lo_, a) + (c[a] + r) * cell_ - comp(p, a)));
+      }
+      if (bound == std::numeric_limits<double>::infinity() || (best >= 0 && bound > bd)) break;
+      // Shell r (Chebyshev index distance r from c), clipped to the grid: only its surface.
+      const int i0 = std::max(0, c[0] - r), i1 = std::min(n_[0] - 1, c[0] + r);
+      const int j0 = std::max(0, c[1] - r), j1 = std::min(n_[1] - 1, c[1] + r);
+      const int k0 = std::max(0, c[2] - r), k1 = std::min(n_[2] - 1, c[2] + r);
+      for (int i = i0; i <= i1; ++i)
+        for (int j = j0; j <= j1; ++j) {
+          const bool side = std::abs(i - c[0]) == r || std::abs(j - c[1]) == r;
+          for (int k = k0; k <= k1; ++k) {
+            if (!side && std::abs(k - c[2]) != r) {
+              if (k < c[2] + r && c[2] + r <= k1) k = c[2] + r - 1;  // jump to the far face
+              else if (c[2] + r > k1) break;
+              continue;
+            }
             const std::size_t cell = (static_cast<std::size_t>(i) * n_[1] + j) * n_[2] + k;
             for (std::size_t q = start_[cell]; q < start_[cell + 1]; ++q) {
               const Index f = faces_[q];
@@ -132,6 +145,7 @@ class CentroidGrid {
               if (d < bd || (d == bd && f < best)) bd = d, best = f;
             }
           }
+        }
     }
     return best;
   }
