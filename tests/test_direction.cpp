@@ -561,3 +561,24 @@ TEST(DirectionField, VectorsFarFromTheSurfaceFindTheirNearestFace) {
     EXPECT_NEAR(v.y, std::sqrt(0.5), 1e-4);
   }
 }
+
+TEST(DirectionInput, CliEvalMeasuresAMeshResultInTheFieldsFrames) {
+  test::TempDir d;
+  const std::string sample = test::data_file("textures/wood_grain.png");
+  const std::string out = d.file("s.ply");
+  Outcome o = run_cli("synth --sample " + sample + " --mesh " + test::data_file("meshes/sphere.obj") +
+                  " --direction y --symmetry 2 --faces 2000 --levels 3 --out " + out + " -q",
+              d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  const std::string json = d.file("eval.json");
+  const std::string cmd = std::string(SURFTEX_CLI) + " eval --sample " + sample + " --result " + out +
+                          " --levels 3 --direction y --json >'" + json + "' 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string text = test::read_file(json);
+  EXPECT_NE(text.find("\"orientation\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"coherence_ratio\""), std::string::npos) << text;
+  o = run_cli("eval --sample " + sample + " --result " + out + " --levels 3 --direction 30", d);
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("planar"), std::string::npos) << o.err;
+  EXPECT_EQ(std::count(o.err.begin(), o.err.end(), '\n'), 1) << o.err;
+}
