@@ -153,6 +153,68 @@ TEST(Bake, SameBytesOnAnyThreadCount) {
   EXPECT_EQ(one.substr(1, 3), "PNG");
 }
 
+TEST(Bake, FastPathGivesTheReferenceTexels) {
+  // The tiled candidate search against one AABB query per texel (BakeOptions::reference):
+  // a UV sphere baked from a differently tessellated sphere, and the bunny (its own atlas)
+  // baked from a jittered, subdivided copy of itself, so that texels lie off the surface.
+  // The closest point is the same; only exact ties (equally close faces: a point closest to
+  // an edge or vertex, common outside a convex surface) and the last bits of the point may
+  // differ, so a channel may round the other way: by at most 1, on at most 0.5 % of the
+  // texels (measured: 104 of 65536 on the sphere, where most closest points are on edges;
+  // none on the bunny).
+  const auto compare = [](const TriMesh& mesh, const CornerUVs& uvs, const TriMesh& surface, const FaceSignal& colours,
+                          int size, const char* what) {
+    BakeOptions o;
+    o.size = size;
+    BakeReport fr, rr;
+    const TextureImage fast = bake_texture(mesh, uvs, surface, colours, o, &fr);
+    o.reference = true;
+    const TextureImage ref = bake_texture(mesh, uvs, surface, colours, o, &rr);
+    ASSERT_EQ(fast.texels.size(), ref.texels.size());
+    std::size_t differing = 0;
+    int worst = 0;
+    for (std::size_t i = 0; i < ref.texels.size(); ++i) {
+      int d = 0;
+      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(fast.texels[i][c]) - int(ref.texels[i][c])));
+      differing += d > 0;
+      worst = std::max(worst, d);
+    }
+    EXPECT_EQ(fr.covered_texels, rr.covered_texels) << what;
+    EXPECT_EQ(fr.overlapping_texels, rr.overlapping_texels) << what;
+    EXPECT_NEAR(fr.max_distance, rr.max_distance, 1e-12) << what;
+    EXPECT_LE(worst, 1) << what;
+    EXPECT_LE(differing, ref.texels.size() / 200) << what;
+    std::printf("[ fast     ] %s: %zu of %zu texels differ (by <= %d)\n", what, differing, ref.texels.size(), worst);
+  };
+  {
+    const test::UvSphere s = test::uv_sphere(16, 32, 0.0f, 1.0f, 0.0f, 1.0f);
+    const auto [surface, colours] = colour_sphere();
+    compare(s.mesh, s.uvs, surface, colours, 256, "uv sphere");
+  }
+  {
+    const TriMesh bunny = load_mesh(test::data_file("meshes/bunny.obj"));
+    AtlasOptions ao;
+    ao.texture_size = 512;
+    const CornerUVs uvs = make_atlas(bunny, ao);
+    TriMesh fine = subdivide(bunny, Connectivity(bunny), SubdivisionRule::kMidpoint);
+    fine = subdivide(fine, Connectivity(fine), SubdivisionRule::kMidpoint);
+    Vec3 lo, hi;
+    bounding_box(fine, lo, hi);
+    const double h = 0.002 * distance(lo, hi);
+    for (std::size_t v = 0; v < fine.positions.size(); ++v) {
+      const unsigned k = static_cast<unsigned>(v) * 2654435761u;
+      fine.positions[v] += Vec3{((k & 255) / 255.0 - 0.5) * h, (((k >> 8) & 255) / 255.0 - 0.5) * h,
+                                (((k >> 16) & 255) / 255.0 - 0.5) * h};
+    }
+    FaceSignal colours(fine.faces.size());
+    for (Index f = 0; f < fine.num_faces(); ++f) {
+      const unsigned k = static_cast<unsigned>(f) * 2246822519u;
+      colours[f] = {(k & 255) / 255.f, ((k >> 8) & 255) / 255.f, ((k >> 16) & 255) / 255.f};
+    }
+    compare(bunny, uvs, fine, colours, 512, "bunny");
+  }
+}
+
 TEST(Bake, GutterDilationLeavesNoBackgroundNearCharts) {
   // Two triangles of different colours far apart: the 6 rings around the first take its
   // colour exactly; further out the background is the mean of all covered texels.

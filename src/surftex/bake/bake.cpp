@@ -133,6 +133,17 @@ void for_texels_near(const UvTriangle& t, int n, double reach, F&& visit) {
     for (int x = x0; x <= x1; ++x) visit(x, y, Vec3{x + 0.5, y + 0.5, 0});
 }
 
+/// Squared distance from p to the box [lo, hi].
+double box_distance2(const Vec3& p, const Vec3& lo, const Vec3& hi) {
+  const double ex = std::max({lo.x - p.x, 0.0, p.x - hi.x});
+  const double ey = std::max({lo.y - p.y, 0.0, p.y - hi.y});
+  const double ez = std::max({lo.z - p.z, 0.0, p.z - hi.z});
+  return ex * ex + ey * ey + ez * ez;
+}
+
+/// The fast path's tiles: kTile x kTile texels of one triangle share a candidate set.
+constexpr int kTile = 8;
+
 std::uint8_t quantise(double v) {
   const double c = v >= 0 ? std::min(v, 1.0) : 0.0;  // NaN fails v >= 0
   return static_cast<std::uint8_t>(static_cast<float>(c) * 255.f + 0.5f);
@@ -276,27 +287,134 @@ TextureImage bake_texture(const TriMesh& mesh, const CornerUVs& uvs, const TriMe
   std::vector<std::uint8_t> filled(texels, 0);
   double max_d = 0;
   std::int64_t covered = 0, overlapping = 0;
+  const auto shade = [&](std::size_t i, const Vec3& p, const SurfacePoint& s) {
+    const auto& sv = surface.faces[s.face];
+    for (int c = 0; c < 3; ++c)
+      img.texels[i][c] = quantise(s.bary[0] * vcol[sv[0]][c] + s.bary[1] * vcol[sv[1]][c] + s.bary[2] * vcol[sv[2]][c]);
+    filled[i] = 1;
+    return distance(p, s.point);
+  };
+  const auto surface_point = [&](Index f, int x, int y) {
+    double d = 0;
+    const std::array<double, 3> b = texel_bary(tris[f], Vec3{x + 0.5, y + 0.5, 0}, &d);
+    const auto& fv = mesh.faces[f];
+    return mesh.positions[fv[0]] * b[0] + mesh.positions[fv[1]] * b[1] + mesh.positions[fv[2]] * b[2];
+  };
+  if (options.reference) {
 #pragma omp parallel for schedule(dynamic, 4) reduction(max : max_d) reduction(+ : covered, overlapping)
-  for (int y = 0; y < n; ++y) {
-    SurfacePoint hint;  // the chain of hints runs along one row: the same on any thread count
-    for (int x = 0; x < n; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * n + x;
-      const std::uint64_t o = owner[i].load(std::memory_order_relaxed);
-      if (o == kNoOwner) continue;
-      const Index f = static_cast<Index>(o & 0xffffffffu);
-      double d = 0;
-      const std::array<double, 3> b = texel_bary(tris[f], Vec3{x + 0.5, y + 0.5, 0}, &d);
-      const auto& fv = mesh.faces[f];
-      const Vec3 p = mesh.positions[fv[0]] * b[0] + mesh.positions[fv[1]] * b[1] + mesh.positions[fv[2]] * b[2];
-      const SurfacePoint s = locator.closest(p, &hint);
-      hint = s;
-      max_d = std::max(max_d, distance(p, s.point));
-      const auto& sv = surface.faces[s.face];
-      for (int c = 0; c < 3; ++c)
-        img.texels[i][c] = quantise(s.bary[0] * vcol[sv[0]][c] + s.bary[1] * vcol[sv[1]][c] + s.bary[2] * vcol[sv[2]][c]);
-      filled[i] = 1;
-      ++covered;
-      overlapping += overlap[i].load(std::memory_order_relaxed);
+    for (int y = 0; y < n; ++y) {
+      SurfacePoint hint;  // the chain of hints runs along one row: the same on any thread count
+      for (int x = 0; x < n; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * n + x;
+        const std::uint64_t o = owner[i].load(std::memory_order_relaxed);
+        if (o == kNoOwner) continue;
+        const Vec3 p = surface_point(static_cast<Index>(o & 0xffffffffu), x, y);
+        const SurfacePoint s = locator.closest(p, &hint);
+        hint = s;
+        max_d = std::max(max_d, shade(i, p, s));
+        ++covered;
+        overlapping += overlap[i].load(std::memory_order_relaxed);
+      }
+    }
+  } else {
+#pragma omp parallel reduction(max : max_d) reduction(+ : covered, overlapping)
+    {
+      struct Texel {
+        std::uint32_t tile;  // (y / kTile, x / kTile), row-major in the texture
+        std::uint32_t i;     // texel index
+        Vec3 p;              // its surface point
+      };
+      std::vector<Texel> mine;
+      std::vector<Index> cand;
+      struct Candidate {
+        double lb;  // distance from the tile's centre to the face's bounding box
+        Index face;
+        Vec3 lo, hi, a, b, c;
+      };
+      std::vector<Candidate> cs;
+      SurfacePoint tile_hint;
+#pragma omp for schedule(dynamic, 16)
+      for (Index f = 0; f < nf; ++f) {
+        const UvTriangle& t = tris[f];
+        if (!(std::fabs(t.area2) > 1e-12)) continue;
+        mine.clear();
+        for_texels_near(t, n, kReach, [&](int x, int y, const Vec3&) {
+          const std::size_t i = static_cast<std::size_t>(y) * n + x;
+          const std::uint64_t o = owner[i].load(std::memory_order_relaxed);
+          if (o != kNoOwner && static_cast<Index>(o & 0xffffffffu) == f)
+            mine.push_back({static_cast<std::uint32_t>((y / kTile) * (n / kTile) + x / kTile), static_cast<std::uint32_t>(i),
+                            surface_point(f, x, y)});
+        });
+        std::stable_sort(mine.begin(), mine.end(), [](const Texel& u, const Texel& v) { return u.tile < v.tile; });
+        tile_hint = SurfacePoint{};
+        for (std::size_t t0 = 0, t1 = 0; t0 < mine.size(); t0 = t1) {
+          t1 = t0;
+          while (t1 < mine.size() && mine[t1].tile == mine[t0].tile) ++t1;
+          // The tile's centre c and radius rad; every closest point of its texels lies within
+          // R = d(c) + 2 rad of c (|q - p| <= d(c) + |p - c|).
+          Vec3 lo{INFINITY, INFINITY, INFINITY}, hi{-INFINITY, -INFINITY, -INFINITY};
+          for (std::size_t k = t0; k < t1; ++k) {
+            const Vec3& p = mine[k].p;
+            lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+            hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+          }
+          const Vec3 c = (lo + hi) * 0.5;
+          double rad = 0;
+          for (std::size_t k = t0; k < t1; ++k) rad = std::max(rad, distance(mine[k].p, c));
+          const SurfacePoint sc = locator.closest(c, &tile_hint);
+          tile_hint = sc;
+          const double big_r = (distance(c, sc.point) + 2 * rad) * (1 + 1e-9) + 1e-300;
+          cand.clear();
+          locator.faces_in_box(c - Vec3{big_r, big_r, big_r}, c + Vec3{big_r, big_r, big_r}, cand);
+          cs.clear();
+          for (const Index g : cand) {
+            const auto& gv = surface.faces[g];
+            const Vec3 &a = surface.positions[gv[0]], &b = surface.positions[gv[1]], &cc = surface.positions[gv[2]];
+            Candidate q{0, g, {std::min({a.x, b.x, cc.x}), std::min({a.y, b.y, cc.y}), std::min({a.z, b.z, cc.z})},
+                        {std::max({a.x, b.x, cc.x}), std::max({a.y, b.y, cc.y}), std::max({a.z, b.z, cc.z})}, a, b, cc};
+            q.lb = std::sqrt(box_distance2(c, q.lo, q.hi));
+            if (q.lb <= big_r) cs.push_back(q);
+          }
+          std::sort(cs.begin(), cs.end(), [](const Candidate& u, const Candidate& v) {
+            return u.lb < v.lb || (u.lb == v.lb && u.face < v.face);
+          });
+          std::size_t prev = 0;
+          for (std::size_t k = t0; k < t1; ++k) {
+            const Vec3& p = mine[k].p;
+            const double pc = distance(p, c);
+            double best = INFINITY;  // squared
+            std::size_t bj = 0;
+            std::array<double, 3> bb{};
+            const auto consider = [&](std::size_t j) {
+              const Candidate& q = cs[j];
+              const std::array<double, 3> w = closest_barycentric(p, q.a, q.b, q.c);
+              const Vec3 x = q.a * w[0] + q.b * w[1] + q.c * w[2];
+              const double d2 = dot(x - p, x - p);
+              if (d2 < best || (d2 == best && q.face < cs[bj].face)) best = d2, bj = j, bb = w;
+            };
+            if (!cs.empty()) consider(prev);
+            for (std::size_t j = 0; j < cs.size(); ++j) {
+              const Candidate& q = cs[j];
+              // Sorted by their distance from c: none further on can be closer to p.
+              if (q.lb - pc > std::sqrt(best) * (1 + 1e-9)) break;
+              if (j == prev || box_distance2(p, q.lo, q.hi) > best) continue;
+              consider(j);
+            }
+            SurfacePoint s;
+            if (cs.empty()) {  // cannot happen (the ball holds a closest point); stay exact anyway
+              s = locator.closest(p);
+            } else {
+              prev = bj;
+              s.face = cs[bj].face;
+              s.bary = bb;
+              s.point = cs[bj].a * bb[0] + cs[bj].b * bb[1] + cs[bj].c * bb[2];
+            }
+            max_d = std::max(max_d, shade(mine[k].i, p, s));
+            ++covered;
+            overlapping += overlap[mine[k].i].load(std::memory_order_relaxed);
+          }
+        }
+      }
     }
   }
   owner.reset();

@@ -20,8 +20,23 @@
 // of its already-filled 8-neighbours), so that mipmapping and bilinear filtering never pull
 // the background into a seam; anything left takes the mean colour of the covered texels.
 //
+// Closest points (the fast path, the default): the texels of each UV triangle are grouped in
+// tiles of 8 x 8 texels. For a tile with centre c (of its texels' surface points) and radius
+// rad, every texel point p has its closest synthesis point within d(c) + |p - c| of p (the
+// distance to a surface is 1-Lipschitz), so within R = d(c) + 2 rad of c: the synthesis faces
+// that meet the box c +- R (one AABB box query per tile, plus one exact query for d(c)) and
+// whose bounding box lies within R of c are a complete candidate set. They are sorted by that
+// bounding-box distance; each texel takes the exact minimum over them (squared distance, then
+// the lower face index), trying the previous texel's face first and stopping once the sorted
+// bound exceeds the best distance. The reference path (BakeOptions::reference) asks the AABB
+// tree once per texel; the two can differ only where two faces are equally close (an edge or
+// vertex, where the interpolated colour agrees up to rounding) and in the last bits of the
+// point, so a channel may round the other way (by 1, on 0.16 % of the texels of the sphere
+// test in tests/test_bake.cpp; on none of the 9.2 million of the 1M-face bench).
+//
 // Deterministic: the same inputs give the same bytes on any number of threads (a texel's
-// owner is a minimum over triangles; closest-point hints run along rows only).
+// owner is a minimum over triangles; its closest point a minimum over a per-triangle
+// candidate set, or in the reference path hints that run along rows only).
 #pragma once
 
 #include <array>
@@ -44,6 +59,9 @@ struct TextureImage {
 struct BakeOptions {
   int size = 1024;         ///< texture width = height, a power of two in [16, kMaxTextureSize]
   int gutter_texels = 16;  ///< dilation rings around the covered texels
+  /// The straightforward path: one AABB closest-point query per texel (with the previous
+  /// texel of its row as the hint). Kept as the reference the fast path is tested against.
+  bool reference = false;
 };
 
 struct BakeReport {

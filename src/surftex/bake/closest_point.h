@@ -3,6 +3,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "surftex/core/types.h"
 #include "surftex/mesh/trimesh.h"
@@ -31,6 +32,10 @@ class ClosestPointLocator {
   /// coherent queries. Which face is returned when several are equally close (q closest to an
   /// edge or a vertex) depends on the hint; the point does not. Thread-safe (const).
   SurfacePoint closest(const Vec3& q, const SurfacePoint* hint = nullptr) const;
+
+  /// Appends to `out` every face that meets the closed box [lo, hi] (the triangle itself,
+  /// not only its bounding box), in the tree's order (deterministic). Thread-safe (const).
+  void faces_in_box(const Vec3& lo, const Vec3& hi, std::vector<Index>& out) const;
 
  private:
   struct Impl;

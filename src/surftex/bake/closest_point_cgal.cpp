@@ -5,6 +5,7 @@
 #include <CGAL/AABB_triangle_primitive.h>
 #include <CGAL/Simple_cartesian.h>
 
+#include <boost/iterator/function_output_iterator.hpp>
 #include <vector>
 
 #include "surftex/bake/closest_point.h"
@@ -55,6 +56,17 @@ SurfacePoint ClosestPointLocator::closest(const Vec3& q, const SurfacePoint* hin
   const auto& f = mesh_.faces[s.face];
   s.bary = closest_barycentric(s.point, mesh_.positions[f[0]], mesh_.positions[f[1]], mesh_.positions[f[2]]);
   return s;
+}
+
+void ClosestPointLocator::faces_in_box(const Vec3& lo, const Vec3& hi, std::vector<Index>& out) const {
+  const CGAL::Bbox_3 box(lo.x, lo.y, lo.z, hi.x, hi.y, hi.z);
+  struct Append {  // copy-assignable, as output iterators must be
+    std::vector<Index>* out;
+    CpIterator first;
+    void operator()(const CpIterator& it) const { out->push_back(static_cast<Index>(it - first)); }
+  };
+  impl_->tree.all_intersected_primitives(
+      box, boost::iterators::make_function_output_iterator(Append{&out, impl_->triangles.cbegin()}));
 }
 
 }  // namespace surftex
