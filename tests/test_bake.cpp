@@ -457,3 +457,80 @@ TEST(TexturedOutputs, RepairCarriesUvsWithTheirCorners) {
       EXPECT_EQ(md.corner_uvs[f][i], want[k]) << f << " " << i;
     }
 }
+
+TEST(TexturedOutputs, PlyVertexUvsAreKeptLikeObjVt) {
+  // A quad (one 4-gon, fan-triangulated) and a triangle; per-vertex UVs under each of the
+  // three names PLY writers use, ascii and binary, float and double, with another property
+  // between them. Every corner must carry its vertex's UV bit for bit.
+  const std::array<Vec3, 5> pos = {Vec3{0, 0, 0}, Vec3{1, 0, 0}, Vec3{1, 1, 0}, Vec3{0, 1, 0}, Vec3{2, 0, 0}};
+  const std::array<UV, 5> uv = {UV{0.1f, 0.2f}, UV{0.7f, 0.2f}, UV{0.7f, 0.9f}, UV{0.1f, 0.9f}, UV{0.95f, 0.3f}};
+  struct Case {
+    const char* u;
+    const char* v;
+    bool binary;
+    bool dbl;
+  };
+  test::TempDir d;
+  for (const Case c : {Case{"s", "t", false, false}, Case{"texture_u", "texture_v", true, true}, Case{"u", "v", true, false},
+                       Case{"s", "t", true, true}}) {
+    const std::string path = d.file(std::string("uv_") + c.u + (c.binary ? "_bin" : "_ascii") + ".ply");
+    {
+      std::ofstream out(path, std::ios::binary);
+      const char* type = c.dbl ? "double" : "float";
+      out << "ply\nformat " << (c.binary ? "binary_little_endian" : "ascii") << " 1.0\nelement vertex 5\n"
+          << "property float x\nproperty float y\nproperty float z\nproperty " << type << " " << c.u
+          << "\nproperty float nx\nproperty " << type << " " << c.v << "\nelement face 2\n"
+          << "property list uchar int vertex_indices\nend_header\n";
+      for (int i = 0; i < 5; ++i) {
+        const float xyz[3] = {static_cast<float>(pos[i].x), static_cast<float>(pos[i].y), static_cast<float>(pos[i].z)};
+        const float nx = 0.5f;
+        if (!c.binary) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "%g %g %g %.9g %g %.9g\n", xyz[0], xyz[1], xyz[2], uv[i][0], nx, uv[i][1]);
+          out << buf;
+          continue;
+        }
+        out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+        const auto put = [&](float f) {
+          if (c.dbl) {
+            const double x = f;
+            out.write(reinterpret_cast<const char*>(&x), sizeof x);
+          } else {
+            out.write(reinterpret_cast<const char*>(&f), sizeof f);
+          }
+        };
+        put(uv[i][0]);
+        out.write(reinterpret_cast<const char*>(&nx), sizeof nx);
+        put(uv[i][1]);
+      }
+      if (!c.binary) {
+        out << "4 0 1 2 3\n3 1 4 2\n";
+      } else {
+        const std::int32_t quad[4] = {0, 1, 2, 3}, tri[3] = {1, 4, 2};
+        const unsigned char n4 = 4, n3 = 3;
+        out.write(reinterpret_cast<const char*>(&n4), 1);
+        out.write(reinterpret_cast<const char*>(quad), sizeof quad);
+        out.write(reinterpret_cast<const char*>(&n3), 1);
+        out.write(reinterpret_cast<const char*>(tri), sizeof tri);
+      }
+    }
+    const MeshData md = load_mesh_data(path);
+    ASSERT_EQ(md.mesh.num_faces(), 3) << path;
+    ASSERT_EQ(md.corner_uvs.size(), 3u) << path;
+    for (Index f = 0; f < 3; ++f)
+      for (int i = 0; i < 3; ++i) {
+        const Vec3& p = md.mesh.positions[md.mesh.faces[f][i]];
+        const auto k = static_cast<std::size_t>(std::find(pos.begin(), pos.end(), p) - pos.begin());
+        ASSERT_LT(k, pos.size()) << path;
+        EXPECT_EQ(md.corner_uvs[f][i], uv[k]) << path << " face " << f << " corner " << i;
+      }
+  }
+  // Without UV properties the mesh has none (and is read as before).
+  const std::string plain = d.file("plain.ply");
+  {
+    std::ofstream out(plain);
+    out << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+           "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  }
+  EXPECT_TRUE(load_mesh_data(plain).corner_uvs.empty());
+}

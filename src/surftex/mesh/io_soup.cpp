@@ -189,6 +189,44 @@ void check_ply_header(const std::string& path, const std::string& head, std::uin
   fail(path, "no 'end_header' line in the first 64 KiB (header cut off, or not a PLY file)", "re-export the file");
 }
 
+/// Per-vertex texture coordinates of a PLY, read with CGAL's PLY_reader (the reader behind
+/// CGAL::IO::read_PLY, which keeps only x y z and colours): the first of the pairs s/t,
+/// texture_u/texture_v, u/v that the vertex element has as float or double properties. Empty
+/// when it has none.
+std::vector<UV> read_ply_vertex_uvs(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return {};
+  CGAL::IO::set_mode(in, CGAL::IO::BINARY);
+  CGAL::IO::internal::PLY_reader reader(false);
+  if (!reader.init(in)) return {};
+  for (std::size_t e = 0; e < reader.number_of_elements(); ++e) {
+    CGAL::IO::internal::PLY_element& element = reader.element(e);
+    if (element.name() != "vertex" && element.name() != "vertices") return {};  // vertices come first
+    static const std::pair<const char*, const char*> tags[] = {{"s", "t"}, {"texture_u", "texture_v"}, {"u", "v"}};
+    const std::pair<const char*, const char*>* tag = nullptr;
+    for (const auto& t : tags)
+      if (element.has_property<double>(t.first) && element.has_property<double>(t.second)) {
+        tag = &t;
+        break;
+      }
+    if (!tag) return {};
+    std::vector<UV> uv;
+    uv.reserve(element.number_of_items());
+    for (std::size_t j = 0; j < element.number_of_items(); ++j) {
+      for (std::size_t k = 0; k < element.number_of_properties(); ++k) {
+        element.property(k)->get(in);
+        if (in.fail()) return {};
+      }
+      double u = 0, v = 0;
+      element.assign(u, tag->first);
+      element.assign(v, tag->second);
+      uv.push_back({static_cast<float>(u), static_cast<float>(v)});
+    }
+    return uv;
+  }
+  return {};
+}
+
 }  // namespace
 
 void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimits& limits, Soup& soup) {
@@ -217,6 +255,12 @@ void read_ply(const std::string& path, std::uintmax_t file_size, const InputLimi
          "re-export the file");
   add_points(path, points, soup);
   add_polygons(path, polygons, face_colours, soup);
+  // Vertex UVs become corner UVs, as OBJ vt and glTF TEXCOORD_0 do (read_mesh_file keeps them).
+  const std::vector<UV> uv = read_ply_vertex_uvs(path);
+  if (!uv.empty() && uv.size() == soup.positions.size()) {
+    soup.corner_uvs.reserve(soup.triangles.size());
+    for (const auto& t : soup.triangles) soup.corner_uvs.push_back({uv[t[0]], uv[t[1]], uv[t[2]]});
+  }
 }
 
 namespace {
