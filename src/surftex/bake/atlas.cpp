@@ -1,6 +1,8 @@
 #include "surftex/bake/atlas.h"
 
 #include <algorithm>
+#include <bit>
+#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -60,50 +62,6 @@ double uv_area(const Chart& c) {
   return a;
 }
 
-// Column profiles of a chart at `k` texels per unit on a grid of `cell`-texel cells: for
-// each column the lowest and highest cell whose centre lies within `reach` cells of the chart
-// (its padded footprint); lo > hi for an empty column.
-struct Profile {
-  int width = 0;
-  std::vector<int> lo, hi;
-};
-
-Profile chart_profile(const Chart& c, double k, double cell, double reach) {
-  Profile pr;
-  const double s = k / cell;
-  const int r = static_cast<int>(std::ceil(reach));
-  pr.width = static_cast<int>(std::ceil(c.width * s)) + 2 * r + 1;
-  const int height = static_cast<int>(std::ceil(c.height * s)) + 2 * r + 1;
-  pr.lo.assign(pr.width, height);
-  pr.hi.assign(pr.width, -1);
-  for (const auto& t : c.local) {
-    Vec3 p[3];
-    double lx = INFINITY, hx = -INFINITY, ly = INFINITY, hy = -INFINITY;
-    for (int i = 0; i < 3; ++i) {
-      p[i] = {c.uv[t[i]][0] * s + r, c.uv[t[i]][1] * s + r, 0};
-      lx = std::min(lx, p[i].x), hx = std::max(hx, p[i].x), ly = std::min(ly, p[i].y), hy = std::max(hy, p[i].y);
-    }
-    const int x0 = std::max(0, static_cast<int>(std::floor(lx - reach))), x1 = std::min(pr.width - 1, static_cast<int>(hx + reach));
-    const int y0 = std::max(0, static_cast<int>(std::floor(ly - reach))), y1 = std::min(height - 1, static_cast<int>(hy + reach));
-    for (int x = x0; x <= x1; ++x) {
-      // Only the column's extremes matter: scan up from the bottom and down from the top.
-      const auto near = [&](int y) {
-        const Vec3 q{x + 0.5, y + 0.5, 0};
-        const auto b = closest_barycentric(q, p[0], p[1], p[2]);
-        return distance(q, p[0] * b[0] + p[1] * b[1] + p[2] * b[2]) <= reach;
-      };
-      int y = y0;
-      while (y <= y1 && y < pr.lo[x] && !near(y)) ++y;
-      if (y > y1) continue;
-      pr.lo[x] = std::min(pr.lo[x], y);
-      int z = y1;
-      while (z > pr.hi[x] && z >= y && !near(z)) --z;
-      pr.hi[x] = std::max(pr.hi[x], z);
-    }
-  }
-  return pr;
-}
-
 struct Placement {
   int x = 0, y = 0;  // the profile's origin, in cells
   int turn = 0;      // quarter turns (counter-clockwise) applied to the chart
@@ -119,47 +77,127 @@ Chart turned(const Chart& c, int turns) {
   return t;
 }
 
-/// Levy et al. 2002 section 5 "Tetris" packing: charts, tallest first, drop onto the horizon
-/// (the highest occupied cell per column) at the column that wastes the least area under
-/// them. False when the packing is taller than the grid.
-bool horizon_pack(const std::vector<Chart>& charts, double k, double cell, double reach, int grid,
-                  std::vector<Placement>& place) {
-  std::vector<std::array<Profile, 4>> pro(charts.size());
+/// A chart's padded footprint as a bitmap: the cells (of `cell` texels, at `k` texels per
+/// unit) whose centre lies within `reach` cells of it, rows of 64-bit words, bit x of row y
+/// the cell (x, y) from the footprint's origin (the chart's corner minus ceil(reach) cells).
+struct Mask {
+  int width = 0, height = 0, words = 0;
+  std::vector<std::uint64_t> bits;  // height * words
+  std::int64_t cells = 0;
+};
+
+Mask chart_mask(const Chart& c, double k, double cell, double reach) {
+  Mask m;
+  const double s = k / cell;
+  const int r = static_cast<int>(std::ceil(reach));
+  m.width = static_cast<int>(std::ceil(c.width * s)) + 2 * r + 1;
+  m.height = static_cast<int>(std::ceil(c.height * s)) + 2 * r + 1;
+  m.words = (m.width + 63) / 64;
+  m.bits.assign(static_cast<std::size_t>(m.height) * m.words, 0);
+  for (const auto& t : c.local) {
+    Vec3 p[3];
+    double lx = INFINITY, hx = -INFINITY, ly = INFINITY, hy = -INFINITY;
+    for (int i = 0; i < 3; ++i) {
+      p[i] = {c.uv[t[i]][0] * s + r, c.uv[t[i]][1] * s + r, 0};
+      lx = std::min(lx, p[i].x), hx = std::max(hx, p[i].x), ly = std::min(ly, p[i].y), hy = std::max(hy, p[i].y);
+    }
+    const int x0 = std::max(0, static_cast<int>(std::floor(lx - reach))), x1 = std::min(m.width - 1, static_cast<int>(hx + reach));
+    const int y0 = std::max(0, static_cast<int>(std::floor(ly - reach))), y1 = std::min(m.height - 1, static_cast<int>(hy + reach));
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        std::uint64_t& w = m.bits[static_cast<std::size_t>(y) * m.words + x / 64];
+        const std::uint64_t bit = std::uint64_t{1} << (x % 64);
+        if (w & bit) continue;
+        const Vec3 q{x + 0.5, y + 0.5, 0};
+        const auto b = closest_barycentric(q, p[0], p[1], p[2]);
+        if (distance(q, p[0] * b[0] + p[1] * b[1] + p[2] * b[2]) <= reach) w |= bit;
+      }
+  }
+  for (const std::uint64_t w : m.bits) m.cells += std::popcount(w);
+  return m;
+}
+
+/// Bottom-left-fill packing on an occupancy bitmap (the footprints' exact shapes, so charts
+/// nest into each other's concavities and holes, which a horizon cannot): charts, largest
+/// footprint first (or longest side first: by_length), each at the lowest row, then the leftmost column, where its footprint
+/// (any of four quarter turns) meets no occupied cell. False when one does not fit.
+/// The four quarter turns' footprints of every chart; false when one is wider than the grid.
+bool chart_masks(const std::vector<Chart>& charts, double k, double cell, double reach, int grid,
+                 std::vector<std::array<Mask, 4>>& masks) {
+  masks.assign(charts.size(), {});
   for (std::size_t i = 0; i < charts.size(); ++i)
     for (int q = 0; q < 4; ++q) {
-      pro[i][q] = chart_profile(q == 0 ? charts[i] : turned(charts[i], q), k, cell, reach);
-      if (pro[i][q].width > grid) return false;
+      masks[i][q] = chart_mask(q == 0 ? charts[i] : turned(charts[i], q), k, cell, reach);
+      if (masks[i][q].width > grid || masks[i][q].height > grid) return false;
     }
-  std::vector<std::size_t> order(charts.size());
+  return true;
+}
+
+bool bitmap_pack(const std::vector<std::array<Mask, 4>>& masks, int grid, bool by_length, std::vector<Placement>& place) {
+  std::vector<std::size_t> order(masks.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return charts[a].height > charts[b].height; });
-  std::vector<int> horizon(grid, 0);
-  place.assign(charts.size(), {});
-  for (const std::size_t i : order) {
-    long long best_waste = -1;
-    int best_x = 0, best_y = 0, best_q = 0;
-    for (int q = 0; q < 4; ++q) {
-    const Profile& p = pro[i][q];
-    for (int x = 0; x + p.width <= grid; ++x) {
-      int y = 0;
-      for (int c = 0; c < p.width; ++c)
-        if (p.lo[c] <= p.hi[c]) y = std::max(y, horizon[x + c] - p.lo[c]);
-      long long waste = 0;
-      for (int c = 0; c < p.width; ++c)
-        if (p.lo[c] <= p.hi[c]) waste += y + p.lo[c] - horizon[x + c];
-      // The lowest landing first (the strip fills across before it grows), then the least
-      // waste under the chart.
-      if (best_waste < 0 || y < best_y || (y == best_y && waste < best_waste))
-        best_waste = waste, best_x = x, best_y = y, best_q = q;
+  const auto key = [&](std::size_t i) {
+    const Mask& m = masks[i][0];
+    return by_length ? static_cast<std::int64_t>(std::max(m.width, m.height)) : m.cells;
+  };
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) > key(b); });
+  const int gw = (grid + 63) / 64 + 1;  // one spare word: shifted masks spill into it
+  std::vector<std::uint64_t> occ(static_cast<std::size_t>(grid) * gw, 0);
+  std::vector<int> first_free(grid, 0);  // per row: no free cell left of this column
+  std::vector<std::uint64_t> row;
+  const auto shifted = [&](const Mask& m, int y, int sh, std::vector<std::uint64_t>& out) {
+    out.assign(m.words + 1, 0);
+    for (int j = 0; j < m.words; ++j) {
+      const std::uint64_t w = m.bits[static_cast<std::size_t>(y) * m.words + j];
+      out[j] |= w << sh;
+      if (sh) out[j + 1] |= w >> (64 - sh);
     }
-    }
-    const Profile& p = pro[i][best_q];
-    place[i] = {best_x, best_y, best_q};
-    for (int c = 0; c < p.width; ++c)
-      if (p.lo[c] <= p.hi[c]) {
-        if (best_y + p.hi[c] + 1 > grid) return false;
-        horizon[best_x + c] = std::max(horizon[best_x + c], best_y + p.hi[c] + 1);
+  };
+  const auto fits = [&](const Mask& m, int x, int y) {
+    const int w0 = x / 64, sh = x % 64;
+    for (int r = 0; r < m.height; ++r) {
+      const std::uint64_t* o = &occ[static_cast<std::size_t>(y + r) * gw + w0];
+      const std::uint64_t* b = &m.bits[static_cast<std::size_t>(r) * m.words];
+      std::uint64_t carry = 0;
+      for (int j = 0; j < m.words; ++j) {
+        const std::uint64_t v = (b[j] << sh) | carry;
+        if (v & o[j]) return false;
+        carry = sh ? b[j] >> (64 - sh) : 0;
       }
+      if (carry & o[m.words]) return false;
+    }
+    return true;
+  };
+  place.assign(masks.size(), {});
+  for (const std::size_t i : order) {
+    int best_y = grid, best_x = grid, best_q = -1;
+    for (int q = 0; q < 4; ++q) {
+      const Mask& m = masks[i][q];
+      for (int y = 0; y + m.height <= grid && y <= best_y; ++y) {
+        int x = grid;
+        for (int r = 0; r < m.height; ++r) x = std::min(x, first_free[y + r]);
+        bool found = false;
+        for (x = std::max(0, x - m.width); x + m.width <= grid; ++x)
+          if (fits(m, x, y)) {
+            found = true;
+            break;
+          }
+        if (found) {
+          if (y < best_y || (y == best_y && x < best_x)) best_y = y, best_x = x, best_q = q;
+          break;
+        }
+      }
+    }
+    if (best_q < 0) return false;
+    const Mask& m = masks[i][best_q];
+    for (int r = 0; r < m.height; ++r) {
+      shifted(m, r, best_x % 64, row);
+      std::uint64_t* o = &occ[static_cast<std::size_t>(best_y + r) * gw + best_x / 64];
+      for (std::size_t j = 0; j < row.size(); ++j) o[j] |= row[j];
+      int& ff = first_free[best_y + r];
+      while (ff < grid && (occ[static_cast<std::size_t>(best_y + r) * gw + ff / 64] >> (ff % 64) & 1)) ++ff;
+    }
+    place[i] = {best_x, best_y, best_q};
   }
   return true;
 }
@@ -309,11 +347,21 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   const double reach = ((options.gutter_texels + 1.5) / 2) / cell + 0.70711;
   double total3 = 0;
   for (const Chart& c : charts) total3 += c.area3;
-  double hi_k = n / std::sqrt(std::max(total3, 1e-300)), lo_k = 0;
+  // Bisection on the scale k (texels per unit length): hi_k would cover the whole square;
+  // most layouts fit at a quarter of it (lo_k), so 10 steps from there give k within 0.05 %.
+  double hi_k = n / std::sqrt(std::max(total3, 1e-300)), lo_k = 0.5 * hi_k;
   std::vector<Placement> place, best_place;
-  for (int it = 0; it < 18; ++it) {
+  // Either order of the charts may pack tighter: the second is tried where the first fails.
+  std::vector<std::array<Mask, 4>> masks;
+  const auto pack = [&](double k) {
+    return chart_masks(charts, k, cell, reach, grid, masks) &&
+           (bitmap_pack(masks, grid, false, place) || bitmap_pack(masks, grid, true, place));
+  };
+  if (pack(lo_k)) best_place = place;
+  else hi_k = lo_k, lo_k = 0;  // many tiny charts (gutters dominate): search the whole range
+  for (int it = 0; it < (lo_k > 0 ? 8 : 16); ++it) {
     const double k = 0.5 * (lo_k + hi_k);
-    const bool ok = horizon_pack(charts, k, cell, reach, grid, place);
+    const bool ok = pack(k);
     if (ok) lo_k = k, best_place = place;
     else hi_k = k;
   }

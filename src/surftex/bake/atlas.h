@@ -10,9 +10,13 @@
 //     parameterization), falling back to the orthographic projection on its mean-normal
 //     plane when LSCM fails or folds a triangle, and scaled so that its 2-D area equals its
 //     3-D area: every chart gets the same texel density.
-//  3. Each chart is turned to its smallest bounding box (5-degree steps) and the boxes, padded
-//     so that two charts' conservative footprints stay gutter_texels apart, are shelf-packed
-//     (tallest first) at the largest common scale that fits the square.
+//  3. Each chart is turned to its smallest bounding box (5-degree steps); the charts' padded
+//     footprints (the cells of a grid of at most 512 x 512 whose centres lie close enough to
+//     the chart that two disjoint footprints keep the charts gutter_texels apart) are packed
+//     bottom-left-fill on an occupancy bitmap, largest footprint first, each at the lowest
+//     then leftmost place where one of its four quarter turns meets no occupied cell (charts
+//     nest into each other's concavities), with the longest side first as a second order
+//     where the first fails; the common scale is the largest that fits (bisection).
 //
 // The quality measure is Sander et al.'s L2 stretch ("Texture mapping progressive meshes",
 // SIGGRAPH 2001, section 3), normalised so that 1 is an isometry up to one global scale.
