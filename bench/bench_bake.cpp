@@ -3,7 +3,7 @@
 // Builds a synthesis surface of about finest_faces faces (the bunny remeshed, butterfly
 // levels up to the count) with a deterministic face signal, an atlas on the input bunny,
 // and times the bake (the fast path, and with reference=1 also the per-texel reference path in
-// the same run: the speed-up and the texels that differ); then writes the textured GLB of the input mesh and the per-face GLB
+// the same run: the speed-up and the texels that differ); then writes the textured GLB of the input mesh (PNG, and JPEG quality 90) and the per-face GLB
 // of the surface and prints their sizes. Prints one JSON object.
 #include <omp.h>
 
@@ -76,18 +76,22 @@ int main(int argc, char** argv) {
   const std::string png = encode_png(tex);
   const double png_s = std::chrono::duration<double>(Clock::now() - t1).count();
   write_textured_glb(dir + "/textured.glb", input, uvs, png);
+  write_textured_glb(dir + "/textured_jpeg.glb", input, uvs, encode_jpeg(tex, 90));  // --texture-jpeg 90
   write_glb(dir + "/surface.glb", fine, to_face_colours(signal));
   const auto textured = std::filesystem::file_size(dir + "/textured.glb");
   const auto per_face = std::filesystem::file_size(dir + "/surface.glb");
+  const auto textured_jpeg = std::filesystem::file_size(dir + "/textured_jpeg.glb");
   std::printf(
       "{\"threads\": %d, \"finest_faces\": %d, \"texture_size\": %d, \"covered_texels\": %lld, \"bake_seconds\": %.3f, "
       "\"bake_cpu_seconds\": %.3f, \"reference_seconds\": %.3f, \"reference_cpu_seconds\": %.3f, \"speedup\": %.2f, "
       "\"differing_texels\": %lld, \"max_channel_difference\": %d, \"png_seconds\": %.3f, \"atlas_seconds\": %.3f, \"atlas_charts\": %d, \"atlas_coverage\": %.4f, \"atlas_l2_stretch\": %.4f, "
-      "\"textured_glb_bytes\": %llu, \"per_face_glb_bytes\": %llu, \"ratio\": %.4f}\n",
+      "\"textured_glb_bytes\": %llu, \"per_face_glb_bytes\": %llu, \"ratio\": %.4f, \"textured_jpeg90_glb_bytes\": %llu, "
+      "\"jpeg_ratio\": %.4f}\n",
       omp_get_max_threads(), fine.num_faces(), size, static_cast<long long>(br.covered_texels), br.seconds, bake_cpu, ref_seconds, ref_cpu,
       with_reference ? ref_seconds / br.seconds : 0.0, differing, max_diff, png_s, ar.seconds,
       ar.charts, ar.coverage, ar.l2_stretch, static_cast<unsigned long long>(textured), static_cast<unsigned long long>(per_face),
-      static_cast<double>(textured) / per_face);
+      static_cast<double>(textured) / per_face, static_cast<unsigned long long>(textured_jpeg),
+      static_cast<double>(textured_jpeg) / per_face);
   std::filesystem::remove_all(dir);
   return 0;
 }

@@ -433,6 +433,16 @@ TEST(TexturedOutputs, UvsAndGeometryAreKeptExactly) {
   EXPECT_EQ(again.corner_uvs, md.corner_uvs);
   // The GLB embeds the same PNG.
   EXPECT_NE(test::read_file(d.file("out.glb")).find(png.substr(0, 64)), std::string::npos);
+  // With a JPEG (--texture-jpeg): the same geometry and UVs, the image typed image/jpeg.
+  const std::string jpeg = encode_jpeg(bake_texture(md.mesh, md.corner_uvs, surface, colours, o), 90);
+  ASSERT_EQ(jpeg.substr(0, 3), "\xFF\xD8\xFF");
+  write_textured_glb(d.file("jpeg.glb"), md.mesh, md.corner_uvs, jpeg);
+  const std::string jglb = test::read_file(d.file("jpeg.glb"));
+  EXPECT_NE(jglb.find("\"image/jpeg\""), std::string::npos);
+  EXPECT_EQ(jglb.find("image/png"), std::string::npos);
+  EXPECT_NE(jglb.find(jpeg.substr(0, 64)), std::string::npos);
+  EXPECT_EQ(load_mesh_data(d.file("jpeg.glb")).corner_uvs, md.corner_uvs);
+  EXPECT_THROW(encode_jpeg(bake_texture(md.mesh, md.corner_uvs, surface, colours, o), 0), InvalidArgument);
 }
 
 TEST(TexturedOutputs, RepairCarriesUvsWithTheirCorners) {

@@ -50,7 +50,7 @@ TEST(Web, EveryKindOfGlbPassesTheKhronosValidator) {
   const std::string cli = SURFTEX_CLI, sample = quote(test::data_file("textures/granite.png"));
   std::string out;
   // The input mesh with a new atlas, the synthesis surface, then a mesh with its own UVs
-  // (the first run's OBJ), and a plane's surface.
+  // (the first run's OBJ) and a JPEG texture, and a plane's surface.
   ASSERT_EQ(run(cli + " synth --quiet --sample " + sample + " --mesh " + quote(test::data_file("meshes/mech_holes.obj")) +
                     " --faces 4000 --levels 2 --out " + quote(d.file("atlas.glb")) + " --out " + quote(d.file("atlas.obj")) +
                     " --out " + quote(d.file("holes.surface.glb")),
@@ -58,7 +58,7 @@ TEST(Web, EveryKindOfGlbPassesTheKhronosValidator) {
             0)
       << out;
   ASSERT_EQ(run(cli + " synth --quiet --sample " + sample + " --mesh " + quote(d.file("atlas.obj")) +
-                    " --faces 2000 --levels 2 --out " + quote(d.file("own_uvs.glb")),
+                    " --faces 2000 --levels 2 --texture-jpeg 90 --out " + quote(d.file("own_uvs.glb")),
                 &out, d),
             0)
       << out;

@@ -142,6 +142,8 @@ int main(int argc, char** argv) {
   synth->add_option("--texture-size", job.texture_size,
                     "texture width = height for .obj / .glb: a power of two up to 8192 (default: about one texel "
                     "per finest face)");
+  synth->add_option("--texture-jpeg", job.texture_jpeg,
+                    "embed the .glb's texture as a JPEG of this quality, 1-100 (smaller than PNG; 0: PNG)");
   std::string stats;
   synth->add_option("--stats", stats, "write run statistics as JSON");
   synth->add_flag("--quiet,-q", quiet, "no progress or messages");

@@ -457,4 +457,20 @@ std::string encode_png(const TextureImage& image) {
   return out;
 }
 
+std::string encode_jpeg(const TextureImage& image, int quality) {
+  if (quality < 1 || quality > 100)
+    throw InvalidArgument("--texture-jpeg " + std::to_string(quality) + " is not a JPEG quality in [1, 100] (try 90)");
+  if (image.width <= 0 || image.height <= 0 ||
+      image.texels.size() != static_cast<std::size_t>(image.width) * image.height)
+    throw InvalidArgument("encode_jpeg: the texture is empty or its size does not match its texels");
+  std::string out;
+  auto sink = [](void* ctx, void* data, int size) {
+    static_cast<std::string*>(ctx)->append(static_cast<const char*>(data), static_cast<std::size_t>(size));
+  };
+  if (!stbi_write_jpg_to_func(sink, &out, image.width, image.height, 3, image.texels.data(), quality))
+    throw IoError("encode_jpeg: stb_image_write failed to encode a " + std::to_string(image.width) + " x " +
+                  std::to_string(image.height) + " JPEG");
+  return out;
+}
+
 }  // namespace surftex

@@ -97,4 +97,10 @@ TextureImage bake_texture(const TriMesh& mesh, const CornerUVs& uvs, const TriMe
 /// The texture as PNG file bytes (stb_image_write, 8-bit RGB).
 std::string encode_png(const TextureImage& image);
 
+/// The texture as baseline JPEG file bytes (stb_image_write; it subsamples the chroma 4:2:0 at
+/// quality 90 and below), quality in [1, 100]: for a textured GLB much smaller than the PNG
+/// (glTF 2.0 allows image/jpeg for a baseColorTexture).
+/// \throw InvalidArgument quality outside [1, 100] or an empty image.
+std::string encode_jpeg(const TextureImage& image, int quality);
+
 }  // namespace surftex

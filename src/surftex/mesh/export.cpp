@@ -414,7 +414,7 @@ void write_textured_glb(const std::string& path, const TriMesh& mesh, const Corn
 
   tinygltf::Image image;
   image.name = "surftex";
-  image.mimeType = "image/png";
+  image.mimeType = png_bytes.rfind("\xFF\xD8\xFF", 0) == 0 ? "image/jpeg" : "image/png";
   image.bufferView = 4;
   model.images.push_back(image);
   tinygltf::Sampler sampler;

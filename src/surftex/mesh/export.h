@@ -66,7 +66,8 @@ void write_textured_obj(const std::string& obj_path, const TriMesh& mesh, const 
 /// UV seam splits a vertex, nothing else does), indexed triangles (UNSIGNED_INT), POSITION,
 /// NORMAL (area-weighted vertex normals of the mesh, shared across UV seams, so the shading is
 /// smooth), TEXCOORD_0 (v flipped to glTF's top-left origin: 1 - v), a material whose
-/// baseColorTexture (sRGB, as glTF defines it) is `png_bytes`, embedded in the binary chunk,
+/// baseColorTexture (sRGB, as glTF defines it) is `png_bytes`, embedded in the binary chunk
+/// (image/png, or image/jpeg when the bytes start with a JPEG's FF D8 FF: bake/encode_jpeg),
 /// sampled with linear mipmaps and clamped to the edge. Metallic 0, roughness 0.8, double-sided
 /// as write_glb.
 /// 	hrow as write_textured_obj, and a mesh too large for one GLB.

@@ -85,6 +85,9 @@ void validate(const SynthJob& job) {
   check_range(job.synthesis.coherence, 0, kMaxCoherence, "--coherence must be in [0, 100] (0: off)");
   if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.obj, .glb, .ply, .surface.glb or .png)");
   if (job.texture_size != 0) check_texture_size(job.texture_size);
+  if (job.texture_jpeg != 0 && (job.texture_jpeg < 1 || job.texture_jpeg > 100))
+    throw InvalidArgument("--texture-jpeg " + std::to_string(job.texture_jpeg) +
+                          " is not a JPEG quality in [1, 100] (try 90; 0 keeps PNG)");
   for (const std::string& o : job.outputs) {
     const std::string e = output_kind(o);
     if (e != ".ply" && e != ".glb" && e != ".png" && e != ".obj" && e != ".surface.glb")
@@ -237,7 +240,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   const TriMesh& fine = unit != 0 ? fine_in_units : target.finest().mesh;
   const FaceColours colours = to_face_colours(R.G.back());
   // The texture of the input mesh, baked once for every .obj / .glb output.
-  std::string texture_png;
+  std::string texture_png, texture_jpeg;  // (the JPEG for the GLB with --texture-jpeg)
   SynthStats::Texture tx;
   if (std::any_of(job.outputs.begin(), job.outputs.end(), [](const std::string& o) {
         const std::string k = output_kind(o);
@@ -287,6 +290,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     if (br.degenerate_uv_faces > 0)
       warn(std::to_string(br.degenerate_uv_faces) + " faces have a zero-area UV triangle and get no texels of their own");
     texture_png = encode_png(tex);
+    if (job.texture_jpeg != 0) texture_jpeg = encode_jpeg(tex, job.texture_jpeg);
     st.texture = tx;
   }
   // The input mesh as the textured outputs hold it: in its own units.
@@ -303,7 +307,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     } else if (e == ".surface.glb") {
       write_glb(out, fine, colours);
     } else if (e == ".glb") {
-      write_textured_glb(out, user_mesh, surface_uvs, texture_png);
+      write_textured_glb(out, user_mesh, surface_uvs, texture_jpeg.empty() ? texture_png : texture_jpeg);
     } else if (e == ".obj") {
       write_textured_obj(out, user_mesh, surface_uvs, texture_png);
       const std::filesystem::path p(out);

@@ -35,6 +35,9 @@ struct SynthJob {
   /// Texture width = height for .obj / .glb outputs: a power of two in [16, 8192]; 0: about
   /// one texel per finest face (bake/bake.h default_texture_size).
   int texture_size = 0;
+  /// 0: the textured GLB embeds a PNG; 1-100: a JPEG of this quality instead (smaller; the
+  /// OBJ's X.png stays PNG).
+  int texture_jpeg = 0;
   std::optional<std::string> stats;   ///< .json
   InputLimits limits;                 ///< for the sample and mesh files (core/limits.h)
   /// Receives one line per warning (sample resized, levels lowered, mesh repaired, ...).
