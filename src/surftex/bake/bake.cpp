@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <future>
 #include <memory>
 
 #include "surftex/bake/closest_point.h"
@@ -227,7 +228,11 @@ TextureImage bake_texture(const TriMesh& mesh, const CornerUVs& uvs, const TriMe
       if (!std::isfinite(uv[0]) || !std::isfinite(uv[1]))
         throw InvalidArgument("bake_texture: a texture coordinate is NaN or infinite");
   const std::vector<RGB> vcol = vertex_colours_from_faces(surface, colours);  // checks the sizes
-  const ClosestPointLocator locator(surface);                                 // checks surface
+  if (surface.faces.empty()) throw InvalidArgument("ClosestPointLocator: the mesh has no faces");
+  // CGAL's tree build is serial: it runs beside the (parallel) owner and overlap passes,
+  // which do not need it. The result does not depend on the overlap.
+  std::future<std::unique_ptr<ClosestPointLocator>> building =
+      std::async(std::launch::async, [&surface] { return std::make_unique<ClosestPointLocator>(surface); });
 
   const int n = options.size;
   const std::size_t texels = static_cast<std::size_t>(n) * n;
@@ -281,6 +286,8 @@ TextureImage bake_texture(const TriMesh& mesh, const CornerUVs& uvs, const TriMe
   }
 
   // 3. Each owned texel: its surface point, the closest synthesis point, the smooth colour.
+  const std::unique_ptr<ClosestPointLocator> locator_ptr = building.get();
+  const ClosestPointLocator& locator = *locator_ptr;
   TextureImage img;
   img.width = img.height = n;
   img.texels.assign(texels, {0, 0, 0});
