@@ -32,7 +32,7 @@
 // tree once per texel; the two can differ only where two faces are equally close (an edge or
 // vertex, where the interpolated colour agrees up to rounding) and in the last bits of the
 // point, so a channel may round the other way (by 1, on 0.16 % of the texels of the sphere
-// test in tests/test_bake.cpp; on none of the 9.2 million of the 1M-face bench).
+// test in tests/test_bake.cpp; on none of the 11.8 million of the 1M-face bench).
 //
 // Deterministic: the same inputs give the same bytes on any number of threads (a texel's
 // owner is a minimum over triangles; its closest point a minimum over a per-triangle
