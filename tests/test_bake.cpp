@@ -153,6 +153,68 @@ TEST(Bake, SameBytesOnAnyThreadCount) {
   EXPECT_EQ(one.substr(1, 3), "PNG");
 }
 
+TEST(Bake, FastPathGivesTheReferenceTexels) {
+  // The tiled candidate search against one AABB query per texel (BakeOptions::reference):
+  // a UV sphere baked from a differently tessellated sphere, and the bunny (its own atlas)
+  // baked from a jittered, subdivided copy of itself, so that texels lie off the surface.
+  // The closest point is the same; only exact ties (equally close faces: a point closest to
+  // an edge or vertex, common outside a convex surface) and the last bits of the point may
+  // differ, so a channel may round the other way: by at most 1, on at most 0.5 % of the
+  // texels (measured: 104 of 65536 on the sphere, where most closest points are on edges;
+  // none on the bunny).
+  const auto compare = [](const TriMesh& mesh, const CornerUVs& uvs, const TriMesh& surface, const FaceSignal& colours,
+                          int size, const char* what) {
+    BakeOptions o;
+    o.size = size;
+    BakeReport fr, rr;
+    const TextureImage fast = bake_texture(mesh, uvs, surface, colours, o, &fr);
+    o.reference = true;
+    const TextureImage ref = bake_texture(mesh, uvs, surface, colours, o, &rr);
+    ASSERT_EQ(fast.texels.size(), ref.texels.size());
+    std::size_t differing = 0;
+    int worst = 0;
+    for (std::size_t i = 0; i < ref.texels.size(); ++i) {
+      int d = 0;
+      for (int c = 0; c < 3; ++c) d = std::max(d, std::abs(int(fast.texels[i][c]) - int(ref.texels[i][c])));
+      differing += d > 0;
+      worst = std::max(worst, d);
+    }
+    EXPECT_EQ(fr.covered_texels, rr.covered_texels) << what;
+    EXPECT_EQ(fr.overlapping_texels, rr.overlapping_texels) << what;
+    EXPECT_NEAR(fr.max_distance, rr.max_distance, 1e-12) << what;
+    EXPECT_LE(worst, 1) << what;
+    EXPECT_LE(differing, ref.texels.size() / 200) << what;
+    std::printf("[ fast     ] %s: %zu of %zu texels differ (by <= %d)\n", what, differing, ref.texels.size(), worst);
+  };
+  {
+    const test::UvSphere s = test::uv_sphere(16, 32, 0.0f, 1.0f, 0.0f, 1.0f);
+    const auto [surface, colours] = colour_sphere();
+    compare(s.mesh, s.uvs, surface, colours, 256, "uv sphere");
+  }
+  {
+    const TriMesh bunny = load_mesh(test::data_file("meshes/bunny.obj"));
+    AtlasOptions ao;
+    ao.texture_size = 512;
+    const CornerUVs uvs = make_atlas(bunny, ao);
+    TriMesh fine = subdivide(bunny, Connectivity(bunny), SubdivisionRule::kMidpoint);
+    fine = subdivide(fine, Connectivity(fine), SubdivisionRule::kMidpoint);
+    Vec3 lo, hi;
+    bounding_box(fine, lo, hi);
+    const double h = 0.002 * distance(lo, hi);
+    for (std::size_t v = 0; v < fine.positions.size(); ++v) {
+      const unsigned k = static_cast<unsigned>(v) * 2654435761u;
+      fine.positions[v] += Vec3{((k & 255) / 255.0 - 0.5) * h, (((k >> 8) & 255) / 255.0 - 0.5) * h,
+                                (((k >> 16) & 255) / 255.0 - 0.5) * h};
+    }
+    FaceSignal colours(fine.faces.size());
+    for (Index f = 0; f < fine.num_faces(); ++f) {
+      const unsigned k = static_cast<unsigned>(f) * 2246822519u;
+      colours[f] = {(k & 255) / 255.f, ((k >> 8) & 255) / 255.f, ((k >> 16) & 255) / 255.f};
+    }
+    compare(bunny, uvs, fine, colours, 512, "bunny");
+  }
+}
+
 TEST(Bake, GutterDilationLeavesNoBackgroundNearCharts) {
   // Two triangles of different colours far apart: the 6 rings around the first take its
   // colour exactly; further out the background is the mean of all covered texels.
@@ -257,9 +319,9 @@ TEST_P(AtlasOnData, ChartsDoNotOverlapAndMeetTheTargets) {
   // charts' footprints lie at least 2 empty texels.
   const std::vector<int> img = footprint(m, uvs, chart, o.texture_size, 1);
   EXPECT_EQ(std::count(img.begin(), img.end(), -2), 0) << GetParam();
-  // The target is 60 %; the packing reaches 36-62 % on these meshes (docs/texture-maps.md).
-  // This floor guards against regressions.
-  EXPECT_GE(r.coverage, 0.35) << GetParam();
+  // The target is 60 %: met on these meshes but the torus knot (0.53; its charts are
+  // long curved bands of the tube), docs/texture-maps.md.
+  EXPECT_GE(r.coverage, std::string(GetParam()) == "torus_knot.obj" ? 0.5 : 0.6) << GetParam();
   EXPECT_GE(r.density_min, 0.8) << GetParam();
   EXPECT_LE(r.density_max, 1.2) << GetParam();
   EXPECT_LE(r.l2_stretch, 1.1) << GetParam();
@@ -371,6 +433,16 @@ TEST(TexturedOutputs, UvsAndGeometryAreKeptExactly) {
   EXPECT_EQ(again.corner_uvs, md.corner_uvs);
   // The GLB embeds the same PNG.
   EXPECT_NE(test::read_file(d.file("out.glb")).find(png.substr(0, 64)), std::string::npos);
+  // With a JPEG (--texture-jpeg): the same geometry and UVs, the image typed image/jpeg.
+  const std::string jpeg = encode_jpeg(bake_texture(md.mesh, md.corner_uvs, surface, colours, o), 90);
+  ASSERT_EQ(jpeg.substr(0, 3), "\xFF\xD8\xFF");
+  write_textured_glb(d.file("jpeg.glb"), md.mesh, md.corner_uvs, jpeg);
+  const std::string jglb = test::read_file(d.file("jpeg.glb"));
+  EXPECT_NE(jglb.find("\"image/jpeg\""), std::string::npos);
+  EXPECT_EQ(jglb.find("image/png"), std::string::npos);
+  EXPECT_NE(jglb.find(jpeg.substr(0, 64)), std::string::npos);
+  EXPECT_EQ(load_mesh_data(d.file("jpeg.glb")).corner_uvs, md.corner_uvs);
+  EXPECT_THROW(encode_jpeg(bake_texture(md.mesh, md.corner_uvs, surface, colours, o), 0), InvalidArgument);
 }
 
 TEST(TexturedOutputs, RepairCarriesUvsWithTheirCorners) {
@@ -394,4 +466,81 @@ TEST(TexturedOutputs, RepairCarriesUvsWithTheirCorners) {
       const int k = p.x == 0 ? (p.y == 0 ? 0 : 3) : (p.y == 0 ? 1 : 2);
       EXPECT_EQ(md.corner_uvs[f][i], want[k]) << f << " " << i;
     }
+}
+
+TEST(TexturedOutputs, PlyVertexUvsAreKeptLikeObjVt) {
+  // A quad (one 4-gon, fan-triangulated) and a triangle; per-vertex UVs under each of the
+  // three names PLY writers use, ascii and binary, float and double, with another property
+  // between them. Every corner must carry its vertex's UV bit for bit.
+  const std::array<Vec3, 5> pos = {Vec3{0, 0, 0}, Vec3{1, 0, 0}, Vec3{1, 1, 0}, Vec3{0, 1, 0}, Vec3{2, 0, 0}};
+  const std::array<UV, 5> uv = {UV{0.1f, 0.2f}, UV{0.7f, 0.2f}, UV{0.7f, 0.9f}, UV{0.1f, 0.9f}, UV{0.95f, 0.3f}};
+  struct Case {
+    const char* u;
+    const char* v;
+    bool binary;
+    bool dbl;
+  };
+  test::TempDir d;
+  for (const Case c : {Case{"s", "t", false, false}, Case{"texture_u", "texture_v", true, true}, Case{"u", "v", true, false},
+                       Case{"s", "t", true, true}}) {
+    const std::string path = d.file(std::string("uv_") + c.u + (c.binary ? "_bin" : "_ascii") + ".ply");
+    {
+      std::ofstream out(path, std::ios::binary);
+      const char* type = c.dbl ? "double" : "float";
+      out << "ply\nformat " << (c.binary ? "binary_little_endian" : "ascii") << " 1.0\nelement vertex 5\n"
+          << "property float x\nproperty float y\nproperty float z\nproperty " << type << " " << c.u
+          << "\nproperty float nx\nproperty " << type << " " << c.v << "\nelement face 2\n"
+          << "property list uchar int vertex_indices\nend_header\n";
+      for (int i = 0; i < 5; ++i) {
+        const float xyz[3] = {static_cast<float>(pos[i].x), static_cast<float>(pos[i].y), static_cast<float>(pos[i].z)};
+        const float nx = 0.5f;
+        if (!c.binary) {
+          char buf[160];
+          std::snprintf(buf, sizeof buf, "%g %g %g %.9g %g %.9g\n", xyz[0], xyz[1], xyz[2], uv[i][0], nx, uv[i][1]);
+          out << buf;
+          continue;
+        }
+        out.write(reinterpret_cast<const char*>(xyz), sizeof xyz);
+        const auto put = [&](float f) {
+          if (c.dbl) {
+            const double x = f;
+            out.write(reinterpret_cast<const char*>(&x), sizeof x);
+          } else {
+            out.write(reinterpret_cast<const char*>(&f), sizeof f);
+          }
+        };
+        put(uv[i][0]);
+        out.write(reinterpret_cast<const char*>(&nx), sizeof nx);
+        put(uv[i][1]);
+      }
+      if (!c.binary) {
+        out << "4 0 1 2 3\n3 1 4 2\n";
+      } else {
+        const std::int32_t quad[4] = {0, 1, 2, 3}, tri[3] = {1, 4, 2};
+        const unsigned char n4 = 4, n3 = 3;
+        out.write(reinterpret_cast<const char*>(&n4), 1);
+        out.write(reinterpret_cast<const char*>(quad), sizeof quad);
+        out.write(reinterpret_cast<const char*>(&n3), 1);
+        out.write(reinterpret_cast<const char*>(tri), sizeof tri);
+      }
+    }
+    const MeshData md = load_mesh_data(path);
+    ASSERT_EQ(md.mesh.num_faces(), 3) << path;
+    ASSERT_EQ(md.corner_uvs.size(), 3u) << path;
+    for (Index f = 0; f < 3; ++f)
+      for (int i = 0; i < 3; ++i) {
+        const Vec3& p = md.mesh.positions[md.mesh.faces[f][i]];
+        const auto k = static_cast<std::size_t>(std::find(pos.begin(), pos.end(), p) - pos.begin());
+        ASSERT_LT(k, pos.size()) << path;
+        EXPECT_EQ(md.corner_uvs[f][i], uv[k]) << path << " face " << f << " corner " << i;
+      }
+  }
+  // Without UV properties the mesh has none (and is read as before).
+  const std::string plain = d.file("plain.ply");
+  {
+    std::ofstream out(plain);
+    out << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+           "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  }
+  EXPECT_TRUE(load_mesh_data(plain).corner_uvs.empty());
 }
