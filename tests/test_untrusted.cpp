@@ -238,6 +238,112 @@ TEST(GltfContainment, CliRefusesWithOneLineAndNoOutput) {
   expect_cli_refusal("info " + quote(f.gltf("i.gltf", "../outside/secret.bin")), "climbs out", f.out);
 }
 
+// ---- glTF 1.0: the same range checks (assimp reads it with its own importer) ----------------
+
+namespace {
+
+// A tetrahedron's 72 buffer bytes: 4 float positions (48), then 12 uint16 indices (24).
+std::string tetra_bytes() {
+  const float v[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const std::uint16_t i[12] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
+  return std::string(reinterpret_cast<const char*>(v), sizeof v) + std::string(reinterpret_cast<const char*>(i), sizeof i);
+}
+
+struct Gltf1 {
+  std::string buffer_id = "b", uri, pos_count = "4", idx_offset = "48", idx_view_length = "24", idx_count = "12";
+  std::string acc_offset = "0", buffer_length = "72";
+};
+
+// A glTF 1.0 file (objects keyed by id) whose accessors read the tetrahedron from buffer `uri`.
+std::string gltf1(const Gltf1& g) {
+  return R"({"asset":{"version":"1.0"},"scene":"s","scenes":{"s":{"nodes":["n"]}},"nodes":{"n":{"meshes":["m"]}},)"
+         R"("meshes":{"m":{"primitives":[{"attributes":{"POSITION":"pos"},"indices":"idx","mode":4}]}},)"
+         R"("accessors":{"pos":{"bufferView":"vp","byteOffset":0,"byteStride":12,"componentType":5126,"count":)" +
+         g.pos_count + R"(,"type":"VEC3"},"idx":{"bufferView":"vi","byteOffset":)" + g.acc_offset +
+         R"(,"componentType":5123,"count":)" + g.idx_count + R"(,"type":"SCALAR"}},)"
+         R"("bufferViews":{"vp":{"buffer":")" + g.buffer_id + R"(","byteOffset":0,"byteLength":48,"target":34962},)"
+         R"("vi":{"buffer":")" + g.buffer_id + R"(","byteOffset":)" + g.idx_offset + R"(,"byteLength":)" +
+         g.idx_view_length + R"(,"target":34963}},"buffers":{")" + g.buffer_id + R"(":{"byteLength":)" + g.buffer_length +
+         R"(,"type":"arraybuffer","uri":")" + g.uri + R"("}}})";
+}
+
+std::string le32(std::uint32_t v) { return std::string{char(v), char(v >> 8), char(v >> 16), char(v >> 24)}; }
+
+}  // namespace
+
+TEST(Gltf1Ranges, ValidFilesAreReadAsTextAndAsBinary) {
+  test::TempDir d;
+  Gltf1 g;
+  g.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
+  write_all(d.file("t.gltf"), gltf1(g));
+  EXPECT_EQ(read_mesh_file(d.file("t.gltf")).mesh.num_faces(), 4) << what_of(d.file("t.gltf"));
+  write_all(d.file("t.bin"), tetra_bytes());
+  g.uri = "t.bin";
+  write_all(d.file("f.gltf"), gltf1(g));
+  EXPECT_EQ(read_mesh_file(d.file("f.gltf")).mesh.num_faces(), 4) << what_of(d.file("f.gltf"));
+  // KHR_binary_glTF: header, JSON content, then the body, the buffer "binary_glTF".
+  g.buffer_id = "binary_glTF";
+  g.uri = "data:,";
+  std::string json = gltf1(g);
+  json.insert(1, R"("extensionsUsed":["KHR_binary_glTF"],)");
+  while (json.size() % 4) json += ' ';
+  const std::string body = tetra_bytes();
+  const std::string glb = "glTF" + le32(1) + le32(static_cast<std::uint32_t>(20 + json.size() + body.size())) +
+                          le32(static_cast<std::uint32_t>(json.size())) + le32(0) + json + body;
+  write_all(d.file("t.glb"), glb);
+  EXPECT_EQ(read_mesh_file(d.file("t.glb")).mesh.num_faces(), 4) << what_of(d.file("t.glb"));
+  // The body is what backs the views: one cut short is refused.
+  write_all(d.file("cut.glb"), glb.substr(0, glb.size() - 8).replace(8, 4, le32(static_cast<std::uint32_t>(glb.size() - 8))));
+  EXPECT_NE(what_of(d.file("cut.glb")).find("reaches past the end of buffer binary_glTF"), std::string::npos)
+      << what_of(d.file("cut.glb"));
+}
+
+TEST(Gltf1Ranges, AccessorsAndViewsOutsideTheirBuffersAreRefused) {
+  test::TempDir d;
+  const auto refusal = [&](Gltf1 g) {
+    g.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
+    write_all(d.file("x.gltf"), gltf1(g));
+    return what_of(d.file("x.gltf"));
+  };
+  Gltf1 g;
+  g.pos_count = "5";  // 60 bytes from a 48-byte view
+  EXPECT_NE(refusal(g).find("accessor pos (5 items) reads past the end of bufferView vp (48 bytes)"), std::string::npos)
+      << refusal(g);
+  g = Gltf1{};
+  g.acc_offset = "4000000000";
+  EXPECT_NE(refusal(g).find("accessor idx (12 items) reads past the end of bufferView vi"), std::string::npos) << refusal(g);
+  g = Gltf1{};
+  g.idx_offset = "60";  // 60 + 24 > 72
+  EXPECT_NE(refusal(g).find("bufferView vi (bytes 60 + 24) reaches past the end of buffer b (72 bytes)"), std::string::npos)
+      << refusal(g);
+  g = Gltf1{};
+  g.idx_view_length = "2400";
+  EXPECT_NE(refusal(g).find("reaches past the end of buffer b"), std::string::npos) << refusal(g);
+  g = Gltf1{};
+  g.buffer_length = "7200";  // more than the data: URI holds
+  EXPECT_NE(refusal(g).find("claims 7200 bytes but its data holds 72"), std::string::npos) << refusal(g);
+  // A header-only claim of 2^31 triangles: refused by the face limit, before assimp allocates.
+  g = Gltf1{};
+  g.idx_count = "6442450944";
+  EXPECT_NE(refusal(g).find("over the limit"), std::string::npos) << refusal(g);
+  EXPECT_NE(refusal(g).find("--max-faces-in"), std::string::npos) << refusal(g);
+  // A view without byteLength has 0 bytes in 1.0, as assimp reads it (its ai_assert then aborted).
+  g = Gltf1{};
+  g.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
+  std::string json = gltf1(g);
+  const std::string cut = R"(,"byteLength":24)";
+  json.erase(json.find(cut), cut.size());
+  write_all(d.file("nolength.gltf"), json);
+  EXPECT_NE(what_of(d.file("nolength.gltf")).find("reads past the end of bufferView vi (0 bytes)"), std::string::npos)
+      << what_of(d.file("nolength.gltf"));
+  // A stride that makes count * stride exceed the view (assimp asserts that) is refused too.
+  json = gltf1(g);
+  json.replace(json.find(R"("byteStride":12)"), 15, R"("byteStride":13)");
+  write_all(d.file("stride.gltf"), json);
+  EXPECT_NE(what_of(d.file("stride.gltf")).find("accessor pos (4 items) reads past the end of bufferView vp"), std::string::npos)
+      << what_of(d.file("stride.gltf"));
+}
+
 // ---- limits before allocation --------------------------------------------------------------
 
 namespace {
@@ -310,6 +416,10 @@ TEST(InputLimits, MeshHeadersClaimingHugeCountsAreRefused) {
   EXPECT_NE(what_of(d.file("huge.off")).find("claims 2000000000 faces, over the limit"), std::string::npos)
       << what_of(d.file("huge.off"));
   EXPECT_NE(what_of(d.file("huge.gltf")).find("over the limit"), std::string::npos) << what_of(d.file("huge.gltf"));
+  // A binary STL whose count claims 2^31 triangles (107 GB): refused from its 84-byte header.
+  write_all(d.file("huge.stl"), std::string(80, ' ') + std::string("\0\0\0\x80", 4) + std::string(50, '\0'));
+  EXPECT_NE(what_of(d.file("huge.stl")).find("announces " + faces + " triangles"), std::string::npos)
+      << what_of(d.file("huge.stl"));
   // A PLY element of empty items claiming 2^60 of them (nothing to allocate, but a loop).
   write_all(d.file("loop.ply"), "ply\nformat ascii 1.0\nelement junk 1125899906842624\nelement vertex 3\n"
                                 "property float x\nproperty float y\nproperty float z\nelement face 1\n"

@@ -20,9 +20,11 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <new>
 #include <optional>
 #include <sstream>
+#include <unordered_map>
 #include <utility>
 
 #include "surftex/core/error.h"
@@ -147,12 +149,22 @@ class ConfinedIOSystem : public Assimp::DefaultIOSystem {
   }
 
  private:
+  // assimp asks about the same names again and again (an OBJ's material library on every
+  // `mtllib`, each importer's probes), and resolving a name costs a stat per path component
+  // and a readlink: the answers are kept (up to kRemembered names; files do not move during
+  // one read). Without this, resolving took half the time of reading a small OBJ.
+  static constexpr std::size_t kRemembered = 4096;
   bool allowed(const char* file) const {
     if (!file || !*file || input_.empty() || folder_.empty()) return false;
+    const std::string name(file);
+    if (const auto it = seen_.find(name); it != seen_.end()) return it->second;
     const fs::path p = resolved(file);
-    return !p.empty() && (p == input_ || strictly_inside(folder_, p));
+    const bool ok = !p.empty() && (p == input_ || strictly_inside(folder_, p));
+    if (seen_.size() < kRemembered) seen_.emplace(name, ok);
+    return ok;
   }
   fs::path input_, folder_;
+  mutable std::unordered_map<std::string, bool> seen_;
 };
 
 // ---- glTF / GLB JSON checks ------------------------------------------------------------------
@@ -240,91 +252,133 @@ std::optional<std::uintmax_t> count_of(const nlohmann::json& o, const char* key)
   return static_cast<std::uintmax_t>(v);
 }
 
-/// Buffers, buffer views and accessors of glTF 2.0: every range inside what backs it (assimp
-/// 5.2.5 allocates and copies by the counts), and the triangle count within the limits.
-void check_gltf2_ranges(const GltfContext& c, const nlohmann::json& j, const std::vector<std::uintmax_t>& buffer_bytes) {
-  auto array = [&](const char* key) -> const nlohmann::json* {
-    const auto it = j.find(key);
-    return it != j.end() && it->is_array() ? &*it : nullptr;
+/// glTF 2.0 lists buffers, views, accessors and meshes in arrays and refers to them by index;
+/// glTF 1.0 keeps them in objects and refers to them by id (assimp reads the two with different
+/// importers). Both become tables keyed by a string: the index in decimal, or the id.
+using GltfTable = std::vector<std::pair<std::string, const nlohmann::json*>>;
+
+GltfTable table_of(const nlohmann::json& j, const char* key) {
+  GltfTable t;
+  const auto it = j.find(key);
+  if (it == j.end()) return t;
+  if (it->is_array()) {
+    for (std::size_t k = 0; k < it->size(); ++k) t.emplace_back(std::to_string(k), &(*it)[k]);
+  } else if (it->is_object()) {
+    for (const auto& item : it->items()) t.emplace_back(item.key(), &item.value());
+  }
+  return t;
+}
+
+/// A reference to a table entry: an index (glTF 2.0) or an id string (glTF 1.0).
+std::optional<std::string> ref_of(const nlohmann::json& o, const char* key) {
+  const auto it = o.find(key);
+  if (it == o.end()) return std::nullopt;
+  if (it->is_string()) return it->get<std::string>();
+  if (const auto n = count_of(o, key)) return std::to_string(*n);
+  return std::nullopt;
+}
+
+template <class T>
+const T* find_in(const std::map<std::string, T>& m, const std::optional<std::string>& key) {
+  if (!key) return nullptr;
+  const auto it = m.find(*key);
+  return it == m.end() ? nullptr : &it->second;
+}
+
+/// Buffers, buffer views and accessors: every range inside what backs it (assimp 5.2.5 allocates
+/// and copies by the counts; its glTF 1.0 importer checks none of them, only ai_asserts that are
+/// compiled out), and the triangle count within the limits. The rule, in both versions:
+/// `byteOffset + byteLength <= buffer bytes` for a view and `byteOffset + stride * (count - 1) +
+/// elementSize <= view bytes` for an accessor. glTF 1.0 differs in where things live: the stride
+/// is the accessor's `byteStride`, a view's `byteLength` may be left out (then it is
+/// 0, as assimp takes it, so that nothing can be read through it), assimp also asserts
+/// `count * stride <= view bytes`, and a missing componentType or type takes assimp's default
+/// (BYTE, SCALAR).
+void check_gltf_ranges(const GltfContext& c, const nlohmann::json& j, const std::map<std::string, std::uintmax_t>& buffer_bytes,
+                       bool v1) {
+  struct View {
+    std::uintmax_t bytes, stride;
   };
-  std::vector<std::uintmax_t> view_bytes, view_stride;
-  if (const auto* views = array("bufferViews")) {
-    for (std::size_t v = 0; v < views->size(); ++v) {
-      const auto& view = (*views)[v];
-      const std::string what = "bufferView " + std::to_string(v);
-      if (!view.is_object()) fail(c.path, what + " is not an object", "re-export the file");
-      const auto b = count_of(view, "buffer");
-      const auto len = count_of(view, "byteLength");
-      if (!b || *b >= buffer_bytes.size() || !len)
-        fail(c.path, what + ": no valid 'buffer' index or 'byteLength'", "the file is corrupt: re-export it");
-      const std::uintmax_t off = count_of(view, "byteOffset").value_or(0);
-      if (off > buffer_bytes[*b] || *len > buffer_bytes[*b] - off)
-        fail(c.path,
-             what + " (bytes " + std::to_string(off) + " + " + std::to_string(*len) + ") reaches past the end of buffer " +
-                 std::to_string(*b) + " (" + std::to_string(buffer_bytes[*b]) + " bytes)",
-             "the file is corrupt: re-export it");
-      view_bytes.push_back(*len);
-      view_stride.push_back(count_of(view, "byteStride").value_or(0));
-    }
+  std::map<std::string, View> views;
+  for (const auto& [key, item] : table_of(j, "bufferViews")) {
+    const auto& view = *item;
+    const std::string what = "bufferView " + key;
+    if (!view.is_object()) fail(c.path, what + " is not an object", "re-export the file");
+    const std::uintmax_t* buffer = find_in(buffer_bytes, ref_of(view, "buffer"));
+    auto len = count_of(view, "byteLength");
+    if (!buffer || (!len && !v1))
+      fail(c.path, what + ": no valid 'buffer' reference or 'byteLength'", "the file is corrupt: re-export it");
+    const std::uintmax_t off = count_of(view, "byteOffset").value_or(0);
+    if (!len) len = 0;  // glTF 1.0's default, which assimp takes: then nothing may be read through it
+    if (off > *buffer || *len > *buffer - off)
+      fail(c.path,
+           what + " (bytes " + std::to_string(off) + " + " + std::to_string(len.value_or(0)) +
+               ") reaches past the end of buffer " + *ref_of(view, "buffer") + " (" + std::to_string(*buffer) + " bytes)",
+           "the file is corrupt: re-export it");
+    views[key] = View{*len, v1 ? 0 : count_of(view, "byteStride").value_or(0)};
   }
   const auto max_faces = static_cast<std::uintmax_t>(std::max<std::int64_t>(c.limits.max_faces, 0));
-  std::vector<std::uintmax_t> counts;
-  if (const auto* accessors = array("accessors")) {
-    for (std::size_t a = 0; a < accessors->size(); ++a) {
-      const auto& acc = (*accessors)[a];
-      const std::string what = "accessor " + std::to_string(a);
-      if (!acc.is_object()) fail(c.path, what + " is not an object", "re-export the file");
-      const auto count = count_of(acc, "count");
-      if (!count) fail(c.path, what + ": no valid 'count'", "the file is corrupt: re-export it");
-      if (*count > 3 * max_faces)
-        check_counts(c.path, *count, 0, c.limits, what.c_str());  // names the limit
-      counts.push_back(*count);
-      const auto view = count_of(acc, "bufferView");
-      if (!view) continue;  // all zeros (or sparse): nothing read from a buffer
-      if (*view >= view_bytes.size()) fail(c.path, what + ": no bufferView " + std::to_string(*view), "re-export the file");
-      const std::uintmax_t comp = [&]() -> std::uintmax_t {
-        switch (count_of(acc, "componentType").value_or(0)) {
-          case 5120: case 5121: return 1;
-          case 5122: case 5123: return 2;
-          case 5125: case 5126: return 4;
-          default: return 0;
-        }
-      }();
-      const std::string type = acc.contains("type") && acc["type"].is_string() ? acc["type"].get<std::string>() : "";
-      static const std::pair<const char*, std::uintmax_t> types[] = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4},
-                                                                     {"MAT2", 4},   {"MAT3", 9}, {"MAT4", 16}};
-      std::uintmax_t n = 0;
-      for (const auto& [name, k] : types)
-        if (type == name) n = k;
-      if (comp == 0 || n == 0) fail(c.path, what + ": unknown componentType or type", "the file is corrupt: re-export it");
-      if (*count == 0) continue;
-      const std::uintmax_t elem = comp * n, stride = std::max(view_stride[*view], elem);
-      const long double need = static_cast<long double>(count_of(acc, "byteOffset").value_or(0)) +
-                               static_cast<long double>(stride) * static_cast<long double>(*count - 1) + elem;
-      if (need > static_cast<long double>(view_bytes[*view]))
-        fail(c.path,
-             what + " (" + std::to_string(*count) + " items) reads past the end of bufferView " + std::to_string(*view) +
-                 " (" + std::to_string(view_bytes[*view]) + " bytes)",
-             "the file is corrupt: re-export it");
-    }
+  std::map<std::string, std::uintmax_t> counts;
+  for (const auto& [key, item] : table_of(j, "accessors")) {
+    const auto& acc = *item;
+    const std::string what = "accessor " + key;
+    if (!acc.is_object()) fail(c.path, what + " is not an object", "re-export the file");
+    const auto count = count_of(acc, "count");
+    if (!count) fail(c.path, what + ": no valid 'count'", "the file is corrupt: re-export it");
+    if (*count > 3 * max_faces) check_counts(c.path, *count, 0, c.limits, what.c_str());  // names the limit
+    counts[key] = *count;
+    const auto view_ref = ref_of(acc, "bufferView");
+    if (!view_ref) continue;  // all zeros (or sparse): nothing read from a buffer
+    const View* view = find_in(views, view_ref);
+    if (!view) fail(c.path, what + ": no bufferView " + quoted(*view_ref), "re-export the file");
+    const std::uintmax_t comp = [&]() -> std::uintmax_t {
+      switch (count_of(acc, "componentType").value_or(v1 ? 5120 : 0)) {
+        case 5120: case 5121: return 1;
+        case 5122: case 5123: return 2;
+        case 5125: case 5126: return 4;
+        default: return 0;
+      }
+    }();
+    const std::string type = acc.contains("type") && acc["type"].is_string() ? acc["type"].get<std::string>()
+                             : v1                                            ? "SCALAR"
+                                                                             : "";
+    static const std::pair<const char*, std::uintmax_t> types[] = {{"SCALAR", 1}, {"VEC2", 2}, {"VEC3", 3}, {"VEC4", 4},
+                                                                   {"MAT2", 4},   {"MAT3", 9}, {"MAT4", 16}};
+    std::uintmax_t n = 0;
+    for (const auto& [name, k] : types)
+      if (type == name) n = k;
+    if (comp == 0 || n == 0) fail(c.path, what + ": unknown componentType or type", "the file is corrupt: re-export it");
+    if (*count == 0) continue;
+    const std::uintmax_t elem = comp * n;
+    const std::uintmax_t stride = std::max(v1 ? count_of(acc, "byteStride").value_or(0) : view->stride, elem);
+    const long double need = static_cast<long double>(count_of(acc, "byteOffset").value_or(0)) +
+                             static_cast<long double>(stride) * static_cast<long double>(*count - 1) + elem;
+    // assimp's glTF 1.0 importer also ai_asserts (and aborts, in Debian's build) unless
+    // count * stride <= the view's bytes, with its stride: byteStride, or the element size if 0.
+    const std::uintmax_t v1_stride = count_of(acc, "byteStride").value_or(0);
+    const long double v1_need = static_cast<long double>(v1_stride ? v1_stride : elem) * static_cast<long double>(*count);
+    if (need > static_cast<long double>(view->bytes) || (v1 && v1_need > static_cast<long double>(view->bytes)))
+      fail(c.path,
+           what + " (" + std::to_string(*count) + " items) reads past the end of bufferView " + *view_ref + " (" +
+               std::to_string(view->bytes) + " bytes)",
+           "the file is corrupt: re-export it");
   }
   std::uintmax_t faces = 0, vertices = 0;
-  if (const auto* meshes = array("meshes")) {
-    for (const auto& mesh : *meshes) {
-      if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
-      for (const auto& prim : mesh["primitives"]) {
-        if (!prim.is_object()) continue;
-        const std::uintmax_t mode = count_of(prim, "mode").value_or(4);
-        std::optional<std::uintmax_t> pos;
-        if (prim.contains("attributes") && prim["attributes"].is_object()) pos = count_of(prim["attributes"], "POSITION");
-        const auto idx = count_of(prim, "indices");
-        const auto corners = [&](std::optional<std::uintmax_t> a) -> std::uintmax_t {
-          return a && *a < counts.size() ? counts[*a] : 0;
-        };
-        const std::uintmax_t n = idx ? corners(idx) : corners(pos);
-        vertices += corners(pos);
-        faces += mode == 4 ? n / 3 : (mode == 5 || mode == 6) ? (n > 2 ? n - 2 : 0) : 0;
-      }
+  for (const auto& [key, mesh] : table_of(j, "meshes")) {
+    if (!mesh->is_object() || !mesh->contains("primitives") || !(*mesh)["primitives"].is_array()) continue;
+    for (const auto& prim : (*mesh)["primitives"]) {
+      if (!prim.is_object()) continue;
+      const std::uintmax_t mode = count_of(prim, "mode").value_or(4);
+      std::optional<std::string> pos;
+      if (prim.contains("attributes") && prim["attributes"].is_object()) pos = ref_of(prim["attributes"], "POSITION");
+      const auto idx = ref_of(prim, "indices");
+      const auto corners = [&](const std::optional<std::string>& a) -> std::uintmax_t {
+        const std::uintmax_t* n = find_in(counts, a);
+        return n ? *n : 0;
+      };
+      const std::uintmax_t n = idx ? corners(idx) : corners(pos);
+      vertices += corners(pos);
+      faces += mode == 4 ? n / 3 : (mode == 5 || mode == 6) ? (n > 2 ? n - 2 : 0) : 0;
     }
   }
   check_counts(c.path, vertices, faces, c.limits, "its glTF meshes");
@@ -332,58 +386,65 @@ void check_gltf2_ranges(const GltfContext& c, const nlohmann::json& j, const std
 
 /// Parses the glTF JSON before assimp (io.h): a cut or garbled JSON is refused with a clear
 /// message; URIs must stay inside the file's folder; buffer, view and accessor ranges and the
-/// triangle count are checked; and line-loop primitives are refused: assimp 5.2.5 dereferences
-/// null in its LINE_LOOP code when the indices are out of range (SIGSEGV, found by fuzzing), and
-/// lines are no surface anyway.
+/// triangle count are checked (glTF 2.0 and 1.0); and line-loop primitives are refused: assimp
+/// 5.2.5 dereferences null in its LINE_LOOP code when the indices are out of range (SIGSEGV,
+/// found by fuzzing), and lines are no surface anyway.
 void check_gltf_json(const GltfContext& c, const std::string& text) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object())
     fail(c.path, "its glTF JSON does not parse (truncated or garbage)", "re-export the file");
-  // glTF 2.0 lists these as arrays, glTF 1.0 as objects keyed by name: both are walked.
-  std::vector<std::uintmax_t> buffer_bytes;
-  bool buffers_ok = true;
+  // glTF 1.0: objects keyed by id (and a version "1.x"); glTF 2.0: arrays.
+  bool v1 = false;
+  for (const char* key : {"buffers", "bufferViews", "accessors", "meshes"})
+    v1 = v1 || (j.contains(key) && j[key].is_object());
+  if (j.contains("asset") && j["asset"].is_object() && j["asset"].contains("version") && j["asset"]["version"].is_string())
+    v1 = v1 || j["asset"]["version"].get<std::string>().rfind("1", 0) == 0;
+  std::map<std::string, std::uintmax_t> buffer_bytes;
   for (const char* key : {"buffers", "images", "shaders"}) {
-    const auto list = j.find(key);
-    if (list == j.end() || !(list->is_array() || list->is_object())) continue;
-    std::size_t k = 0;
-    for (const auto& item : *list) {
-      const std::string what = std::string(key).substr(0, std::strlen(key) - 1) + " " + std::to_string(k++);
-      if (!item.is_object()) {
-        buffers_ok = false;
-        continue;
-      }
+    const bool buffers = std::strcmp(key, "buffers") == 0;
+    const GltfTable list = table_of(j, key);
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const auto& [id, item] = list[k];
+      const std::string what = std::string(key).substr(0, std::strlen(key) - 1) + " " + id;
+      if (!item->is_object()) continue;  // assimp refuses it when it is used; a view using it is refused below
       std::optional<std::uintmax_t> have;
-      const auto uri = item.find("uri");
-      if (uri != item.end()) {
+      const auto uri = item->find("uri");
+      if (uri != item->end()) {
         if (!uri->is_string()) fail(c.path, what + ": its 'uri' is not a string", "re-export the file");
         have = check_uri(c, what, uri->get<std::string>());
-      } else if (std::strcmp(key, "buffers") == 0 && k == 1) {
-        have = c.glb_bin;
       }
-      if (std::strcmp(key, "buffers") != 0) continue;
-      const auto stated = count_of(item, "byteLength");
-      if (uri != item.end() && !have)
+      if (!buffers) continue;
+      // The binary body: glTF 2.0's BIN chunk is buffer 0 without a uri; glTF 1.0's
+      // KHR_binary_glTF body is the buffer "binary_glTF" (assimp ignores its uri and length).
+      const bool body = c.glb_bin && (v1 ? id == "binary_glTF" || id == "KHR_binary_glTF" : k == 0 && uri == item->end());
+      if (body) {
+        buffer_bytes[id] = *c.glb_bin;
+        continue;
+      }
+      const auto stated = count_of(*item, "byteLength");
+      if (uri != item->end() && !have)
         fail(c.path, what + ": its file " + quoted(uri->get<std::string>()) + " is missing from the glTF's folder",
              "copy the .bin file next to the .gltf");
       if (stated && have && *stated > *have)
         fail(c.path,
              what + " claims " + std::to_string(*stated) + " bytes but its data holds " + std::to_string(*have),
              "the file is truncated or corrupt: re-export it");
-      if (!stated) buffers_ok = false;
-      buffer_bytes.push_back(stated && have ? *stated : 0);
+      // What assimp reads: the stated length (at most what is there), else all of the data.
+      buffer_bytes[id] = have ? stated.value_or(*have) : 0;
     }
   }
-  const auto meshes = j.find("meshes");
-  if (meshes != j.end() && meshes->is_array())
-    for (const auto& mesh : *meshes) {
-      if (!mesh.is_object() || !mesh.contains("primitives") || !mesh["primitives"].is_array()) continue;
-      for (const auto& prim : mesh["primitives"])
-        if (prim.is_object() && prim.contains("mode") && prim["mode"].is_number() && prim["mode"] == 2)
-          fail(c.path, "has a line-loop primitive (mode 2), which assimp 5.2.5 cannot read safely",
-               "remove line primitives from the file: only triangles are read");
-    }
-  const auto buffers = j.find("buffers");
-  if (buffers_ok && (buffers == j.end() || buffers->is_array())) check_gltf2_ranges(c, j, buffer_bytes);
+  if (v1 && c.glb_bin) {  // assimp makes the body buffer itself, listed in the JSON or not
+    buffer_bytes["binary_glTF"] = *c.glb_bin;
+    buffer_bytes["KHR_binary_glTF"] = *c.glb_bin;
+  }
+  for (const auto& [key, mesh] : table_of(j, "meshes")) {
+    if (!mesh->is_object() || !mesh->contains("primitives") || !(*mesh)["primitives"].is_array()) continue;
+    for (const auto& prim : (*mesh)["primitives"])
+      if (prim.is_object() && prim.contains("mode") && prim["mode"].is_number() && prim["mode"] == 2)
+        fail(c.path, "has a line-loop primitive (mode 2), which assimp 5.2.5 cannot read safely",
+             "remove line primitives from the file: only triangles are read");
+  }
+  check_gltf_ranges(c, j, buffer_bytes, v1);
 }
 
 GltfContext gltf_context(const std::string& path, const InputLimits& limits) {
