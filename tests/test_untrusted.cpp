@@ -398,6 +398,42 @@ TEST(InputLimits, ImageHeadersClaimingHugeSizesAreRefusedBeforeDecoding) {
   EXPECT_FALSE(load_image(kSample).empty());
 }
 
+TEST(InputLimits, SamplesOverTheSampleLimitAreRefusedFromTheHeader) {
+  test::TempDir d;
+  // 1024 x 1024 is within --max-pixels but its exemplar would take ~7 GB: refused before decoding.
+  write_all(d.file("big.png"), png_claiming(1024, 1024));
+  try {
+    load_sample(d.file("big.png"));
+    ADD_FAILURE() << "accepted";
+  } catch (const FormatError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("1024 x 1024 = 1048576 pixels (after cropping to a square), over the limit of 262144"),
+              std::string::npos) << m;
+    EXPECT_NE(m.find("--max-sample-pixels"), std::string::npos) << m;
+  }
+  // What counts is the centre square: 2000 x 300 is cropped to 300 x 300, under the limit (this
+  // header-only file then fails to decode, with another message).
+  write_all(d.file("wide.png"), png_claiming(2000, 300));
+  try {
+    load_sample(d.file("wide.png"));
+  } catch (const FormatError& e) {
+    EXPECT_EQ(std::string(e.what()).find("--max-sample-pixels"), std::string::npos) << e.what();
+  }
+  // The limit is an option; load_image (meshes' textures, results) does not apply it.
+  InputLimits small;
+  small.max_sample_pixels = 1000;
+  EXPECT_THROW(load_sample(kSample, small), FormatError);
+  EXPECT_NO_THROW(load_image(kSample, small));
+  EXPECT_FALSE(load_sample(kSample).empty());
+  const std::string out = d.file("out");
+  fs::create_directories(out);
+  expect_cli_refusal("synth -q --sample " + quote(d.file("big.png")) + " --plane 16 --out " + quote(out + "/t.png"),
+                     "--max-sample-pixels", out);
+  expect_cli_refusal("synth -q --sample " + quote(kSample) + " --plane 16 --max-sample-pixels 100 --out " +
+                         quote(out + "/t.png"),
+                     "over the limit of 100 sample pixels", out);
+}
+
 TEST(InputLimits, MeshHeadersClaimingHugeCountsAreRefused) {
   test::TempDir d;
   const std::string faces = "2147483648";

@@ -151,6 +151,11 @@ int main(int argc, char** argv) {
     sub->add_option("--max-faces-in", l.max_faces, "refuse mesh files with more faces")->capture_default_str();
   };
   add_limits(synth, job.limits);
+  auto add_sample_limit = [](CLI::App* sub, surftex::InputLimits& l) {
+    sub->add_option("--max-sample-pixels", l.max_sample_pixels, "refuse samples whose centre square has more pixels")
+        ->capture_default_str();
+  };
+  add_sample_limit(synth, job.limits);
 
   // surftex info
   surftex::InfoJob ijob;
@@ -183,6 +188,7 @@ int main(int argc, char** argv) {
   eval->add_option("--bins", ejob.options.emd_bins, "colour histogram bins per channel for the EMD")->capture_default_str();
   eval->add_flag("--json", eval_json, "print JSON");
   add_limits(eval, ejob.limits);
+  add_sample_limit(eval, ejob.limits);
 
   if (argc > 1 && argv[1][0] != '-') {
     bool known = false;

@@ -51,6 +51,11 @@ struct InputLimits {
   /// buffers, then 12 bytes of float RGB), so the default (2^25 = 33.5 Mpx, e.g. 8192 x 4096)
   /// stays near 1 GiB. CLI: --max-pixels.
   std::int64_t max_pixels = std::int64_t(1) << 25;
+  /// Pixels of the sample's centre square (min(w, h)^2, what prepare_sample crops it to). The
+  /// exemplar and its search structures take about 7 KB per sample pixel (peak RSS of `synth
+  /// --plane 64`: 0.50 GB at 256^2, 1.75 GiB at 512^2, 4.1 GB at 768^2, 7.2 GB at 1024^2), so the
+  /// default, 2^18 = 512 x 512, keeps a synthesis under 2 GiB. CLI: --max-sample-pixels.
+  std::int64_t max_sample_pixels = std::int64_t(1) << 18;
   /// Faces of a mesh file, after fan triangulation (vertices may number 3x as many, as in an
   /// unwelded STL). CLI: --max-faces-in.
   std::int64_t max_faces = 10'000'000;
@@ -61,6 +66,8 @@ struct InputLimits {
 
 inline void check_limits(const InputLimits& l) {
   if (l.max_pixels <= 0) throw InvalidArgument("--max-pixels must be positive (got " + std::to_string(l.max_pixels) + ")");
+  if (l.max_sample_pixels <= 0)
+    throw InvalidArgument("--max-sample-pixels must be positive (got " + std::to_string(l.max_sample_pixels) + ")");
   if (l.max_faces <= 0) throw InvalidArgument("--max-faces-in must be positive (got " + std::to_string(l.max_faces) + ")");
   if (l.max_data_uri_bytes <= 0) throw InvalidArgument("the data URI limit must be positive");
 }

@@ -230,7 +230,7 @@ EvalReport run_eval_job(const EvalJob& job) {
   int K = job.levels ? *job.levels : stats && stats->levels != 0 ? stats->levels : 4;
   check_levels(K);
   std::vector<std::string> warnings;
-  const Image sample = prepare_sample(load_image(job.sample, job.limits), K, warnings);
+  const Image sample = prepare_sample(load_sample(job.sample, job.limits), K, warnings);
   ExemplarOptions eo;
   eo.levels = K;
   eo.neighbourhood_sizes = job.neighbourhood_sizes;

@@ -212,7 +212,20 @@ struct StbFree {
 
 }  // namespace
 
-Image load_image(const std::string& path, const InputLimits& limits) {
+namespace {
+
+/// The sample limit (core/limits.h): the square prepare_sample crops a w x h image to.
+void check_sample_square(const std::string& path, std::int64_t w, std::int64_t h, const InputLimits& limits) {
+  const std::int64_t side = std::min(w, h);
+  if (side * side <= limits.max_sample_pixels) return;
+  format_error(path, "as a sample it is " + std::to_string(side) + " x " + std::to_string(side) + " = " +
+                         std::to_string(side * side) + " pixels (after cropping to a square), over the limit of " +
+                         std::to_string(limits.max_sample_pixels) +
+                         " sample pixels (synthesis needs about 7 KB of memory per sample pixel); use a smaller sample "
+                         "(textures of 64 to 256 px work best), or raise the limit with --max-sample-pixels");
+}
+
+Image decode_image(const std::string& path, const InputLimits& limits, bool sample) {
   const Bytes data = read_file(path);
   if (data.empty()) format_error(path, "the file is empty; give a PNG or JPEG image");
   const bool png = is_png(data);
@@ -234,6 +247,7 @@ Image load_image(const std::string& path, const InputLimits& limits) {
     format_error(path, "its header claims " + std::to_string(cw) + " x " + std::to_string(ch) +
                            " pixels, over the limit of " + std::to_string(limits.max_pixels) +
                            " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
+  if (sample && (cw > 0 || ch > 0)) check_sample_square(path, cw, ch, limits);  // before anything is decoded
 
   if (png && data.size() >= 26) {
     // What the pixels need (IHDR: bit depth, colour type; interlacing adds < 2x), and a margin.
@@ -258,6 +272,7 @@ Image load_image(const std::string& path, const InputLimits& limits) {
     format_error(path, "its header claims " + std::to_string(w) + " x " + std::to_string(h) + " pixels, over the limit of " +
                            std::to_string(limits.max_pixels) +
                            " pixels; use a smaller image, or raise the limit with --max-pixels if it is genuine");
+  if (sample) check_sample_square(path, w, h, limits);
 
   // Another part of a program may have asked stb to flip images; this thread never does.
   stbi_set_flip_vertically_on_load_thread(0);
@@ -294,6 +309,12 @@ Image load_image(const std::string& path, const InputLimits& limits) {
     convert(static_cast<const stbi_uc*>(pix.get()));
   return img;
 }
+
+}  // namespace
+
+Image load_image(const std::string& path, const InputLimits& limits) { return decode_image(path, limits, false); }
+
+Image load_sample(const std::string& path, const InputLimits& limits) { return decode_image(path, limits, true); }
 
 namespace {
 

@@ -45,6 +45,12 @@ struct Image {
 ///                    any pixel is allocated).
 Image load_image(const std::string& path, const InputLimits& limits = {});
 
+/// load_image for the sample of a synthesis (or of its evaluation): also refuses, from the
+/// header and before any pixel is decoded, an image whose centre square (min(w, h)^2, what
+/// prepare_sample crops it to) has more than limits.max_sample_pixels pixels (core/limits.h).
+/// \throw FormatError as load_image, and for a sample over that limit.
+Image load_sample(const std::string& path, const InputLimits& limits = {});
+
 /// Writes `img` as an 8-bit RGB PNG (channels clamped to [0, 1], then rounded to 0..255).
 /// Atomic (core/atomic_file.h): the bytes go to a temporary file in the same directory, which is
 /// then renamed over `path`, so a failure never leaves a half-written file (nor a replaced good

@@ -133,7 +133,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // --- load
   stage("load");
   auto t0 = std::chrono::steady_clock::now();
-  const Image raw = load_image(job.sample, job.limits);
+  const Image raw = load_sample(job.sample, job.limits);
   int K = job.levels;
   std::vector<std::string> sample_warnings;
   const Image sample = prepare_sample(raw, K, sample_warnings);
