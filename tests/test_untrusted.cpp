@@ -327,6 +327,21 @@ TEST(Gltf1Ranges, AccessorsAndViewsOutsideTheirBuffersAreRefused) {
   g.idx_count = "6442450944";
   EXPECT_NE(refusal(g).find("over the limit"), std::string::npos) << refusal(g);
   EXPECT_NE(refusal(g).find("--max-faces-in"), std::string::npos) << refusal(g);
+  // Index values are read (assimp's 1.0 importer aborts on one out of range, found by fuzzing):
+  // with 3 positions, index 3 is refused.
+  g = Gltf1{};
+  g.pos_count = "3";
+  EXPECT_NE(refusal(g).find("index 3 is out of range (3 vertices)"), std::string::npos) << refusal(g);
+  // A triangle strip of 2 corners (assimp writes face 0 of an empty array).
+  {
+    Gltf1 s;
+    s.idx_count = "2";
+    s.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
+    std::string json = gltf1(s);
+    json.replace(json.find(R"("mode":4)"), 8, R"("mode":5)");
+    write_all(d.file("strip.gltf"), json);
+    EXPECT_NE(what_of(d.file("strip.gltf")).find("fewer than 3 corners"), std::string::npos) << what_of(d.file("strip.gltf"));
+  }
   // A view without byteLength has 0 bytes in 1.0, as assimp reads it (its ai_assert then aborted).
   g = Gltf1{};
   g.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());

@@ -188,6 +188,7 @@ struct GltfContext {
   const InputLimits& limits;
   fs::path folder;                      // the glTF's own folder, resolved
   std::optional<std::uintmax_t> glb_bin;  // bytes of a GLB's BIN chunk (buffer 0 without uri)
+  std::uintmax_t glb_bin_offset = 0;      // where a glTF 1.0 binary body starts in the file
 };
 
 std::string quoted(const std::string& s) { return "'" + one_line(s.substr(0, 80)) + (s.size() > 80 ? "...'" : "'"); }
@@ -252,6 +253,44 @@ std::optional<std::uintmax_t> count_of(const nlohmann::json& o, const char* key)
   return static_cast<std::uintmax_t>(v);
 }
 
+/// Where a glTF 1.0 buffer's bytes are, for reading its index values: decoded data: URI bytes,
+/// or a file (the .bin, or the binary glTF itself) from an offset.
+struct BufferSource {
+  std::string bytes;  // a data: URI's payload, decoded
+  std::string file;   // else this file, from `offset`
+  std::uintmax_t offset = 0;
+  std::string read(std::uintmax_t from, std::size_t n) const {
+    if (file.empty()) return from < bytes.size() ? bytes.substr(static_cast<std::size_t>(from), n) : std::string();
+    return read_bytes(file, offset + from, n);
+  }
+};
+
+std::string data_uri_bytes(const std::string& uri) {
+  const std::size_t comma = uri.find(',');
+  if (comma == std::string::npos) return {};
+  if (lower(uri.substr(0, comma)).find(";base64") == std::string::npos) return uri.substr(comma + 1);
+  std::string out;
+  unsigned v = 0;
+  int bits = 0;
+  for (std::size_t i = comma + 1; i < uri.size(); ++i) {
+    const char ch = uri[i];
+    int d = -1;
+    if (ch >= 'A' && ch <= 'Z') d = ch - 'A';
+    else if (ch >= 'a' && ch <= 'z') d = ch - 'a' + 26;
+    else if (ch >= '0' && ch <= '9') d = ch - '0' + 52;
+    else if (ch == '+' || ch == '-') d = 62;
+    else if (ch == '/' || ch == '_') d = 63;
+    if (d < 0) continue;
+    v = (v << 6) | static_cast<unsigned>(d);
+    bits += 6;
+    if (bits >= 8) {
+      bits -= 8;
+      out.push_back(static_cast<char>((v >> bits) & 0xFF));
+    }
+  }
+  return out;
+}
+
 /// glTF 2.0 lists buffers, views, accessors and meshes in arrays and refers to them by index;
 /// glTF 1.0 keeps them in objects and refers to them by id (assimp reads the two with different
 /// importers). Both become tables keyed by a string: the index in decimal, or the id.
@@ -285,6 +324,45 @@ const T* find_in(const std::map<std::string, T>& m, const std::optional<std::str
   return it == m.end() ? nullptr : &it->second;
 }
 
+/// assimp's glTF 1.0 importer builds faces from a primitive's indices without checking them,
+/// then ai_asserts (abort()s, in Debian's build) that every index is below the vertex count, and
+/// its strip and fan code writes face 0 of an empty array when there are too few corners (both
+/// found by fuzzing). So: enough corners for the mode, and every index value, read from the
+/// buffer, below the POSITION count.
+template <class AccessMap, class ViewMap>
+void check_gltf1_primitive(const GltfContext& c, const std::string& mesh, std::uintmax_t mode, std::uintmax_t positions,
+                           const std::optional<std::string>& idx, std::uintmax_t corners, const AccessMap& access,
+                           const ViewMap& views, const std::map<std::string, BufferSource>& sources) {
+  const std::string what = "mesh " + quoted(mesh);
+  const std::uintmax_t need = mode == 3 ? 2 : (mode == 5 || mode == 6) ? 3 : 0;
+  if (corners < need)
+    fail(c.path, what + ": a strip or fan primitive with fewer than " + std::to_string(need) + " corners",
+         "the file is corrupt: re-export it");
+  if (!idx) return;
+  if (positions == 0) fail(c.path, what + ": a primitive with indices but no POSITION", "the file is corrupt: re-export it");
+  const auto a = access.find(*idx);
+  if (a == access.end()) fail(c.path, what + ": its indices have no bufferView", "the file is corrupt: re-export it");
+  const auto v = views.find(a->second.view);
+  const auto src = v == views.end() ? sources.end() : sources.find(v->second.buffer);
+  const std::uintmax_t size = a->second.comp == 5121 ? 1 : a->second.comp == 5123 ? 2 : a->second.comp == 5125 ? 4 : 0;
+  if (size == 0 || a->second.type != 1)
+    fail(c.path, what + ": indices must be unsigned SCALARs", "the file is corrupt: re-export it");
+  if (src == sources.end()) fail(c.path, what + ": the buffer of its indices is missing", "re-export the file");
+  if (corners == 0) return;
+  const std::uintmax_t stride = a->second.stride ? a->second.stride : size;
+  const std::uintmax_t start = v->second.offset + a->second.offset, span = stride * (corners - 1) + size;
+  const std::string bytes = src->second.read(start, static_cast<std::size_t>(span));
+  if (bytes.size() < span) fail(c.path, what + ": its indices reach past their buffer", "the file is corrupt: re-export it");
+  for (std::uintmax_t i = 0; i < corners; ++i) {
+    std::uint32_t value = 0;
+    std::memcpy(&value, bytes.data() + i * stride, static_cast<std::size_t>(size));  // little-endian
+    if (value >= positions)
+      fail(c.path,
+           what + ": index " + std::to_string(value) + " is out of range (" + std::to_string(positions) + " vertices)",
+           "the file is corrupt: re-export it");
+  }
+}
+
 /// Buffers, buffer views and accessors: every range inside what backs it (assimp 5.2.5 allocates
 /// and copies by the counts; its glTF 1.0 importer checks none of them, only ai_asserts that are
 /// compiled out), and the triangle count within the limits. The rule, in both versions:
@@ -295,10 +373,17 @@ const T* find_in(const std::map<std::string, T>& m, const std::optional<std::str
 /// `count * stride <= view bytes`, and a missing componentType or type takes assimp's default
 /// (BYTE, SCALAR).
 void check_gltf_ranges(const GltfContext& c, const nlohmann::json& j, const std::map<std::string, std::uintmax_t>& buffer_bytes,
-                       bool v1) {
+                       const std::map<std::string, BufferSource>& sources, bool v1) {
   struct View {
     std::uintmax_t bytes, stride;
+    std::string buffer;
+    std::uintmax_t offset;
   };
+  struct Access {
+    std::string view;
+    std::uintmax_t offset, stride, comp, type;
+  };
+  std::map<std::string, Access> access;
   std::map<std::string, View> views;
   for (const auto& [key, item] : table_of(j, "bufferViews")) {
     const auto& view = *item;
@@ -315,7 +400,7 @@ void check_gltf_ranges(const GltfContext& c, const nlohmann::json& j, const std:
            what + " (bytes " + std::to_string(off) + " + " + std::to_string(len.value_or(0)) +
                ") reaches past the end of buffer " + *ref_of(view, "buffer") + " (" + std::to_string(*buffer) + " bytes)",
            "the file is corrupt: re-export it");
-    views[key] = View{*len, v1 ? 0 : count_of(view, "byteStride").value_or(0)};
+    views[key] = View{*len, v1 ? 0 : count_of(view, "byteStride").value_or(0), *ref_of(view, "buffer"), off};
   }
   const auto max_faces = static_cast<std::uintmax_t>(std::max<std::int64_t>(c.limits.max_faces, 0));
   std::map<std::string, std::uintmax_t> counts;
@@ -348,6 +433,8 @@ void check_gltf_ranges(const GltfContext& c, const nlohmann::json& j, const std:
     for (const auto& [name, k] : types)
       if (type == name) n = k;
     if (comp == 0 || n == 0) fail(c.path, what + ": unknown componentType or type", "the file is corrupt: re-export it");
+    access[key] = Access{*view_ref, count_of(acc, "byteOffset").value_or(0), count_of(acc, "byteStride").value_or(0),
+                         count_of(acc, "componentType").value_or(v1 ? 5120 : 0), n};
     if (*count == 0) continue;
     const std::uintmax_t elem = comp * n;
     const std::uintmax_t stride = std::max(v1 ? count_of(acc, "byteStride").value_or(0) : view->stride, elem);
@@ -378,6 +465,7 @@ void check_gltf_ranges(const GltfContext& c, const nlohmann::json& j, const std:
       };
       const std::uintmax_t n = idx ? corners(idx) : corners(pos);
       vertices += corners(pos);
+      if (v1) check_gltf1_primitive(c, key, mode, corners(pos), idx, n, access, views, sources);
       faces += mode == 4 ? n / 3 : (mode == 5 || mode == 6) ? (n > 2 ? n - 2 : 0) : 0;
     }
   }
@@ -400,6 +488,7 @@ void check_gltf_json(const GltfContext& c, const std::string& text) {
   if (j.contains("asset") && j["asset"].is_object() && j["asset"].contains("version") && j["asset"]["version"].is_string())
     v1 = v1 || j["asset"]["version"].get<std::string>().rfind("1", 0) == 0;
   std::map<std::string, std::uintmax_t> buffer_bytes;
+  std::map<std::string, BufferSource> sources;  // glTF 1.0 only (its index values are read)
   for (const char* key : {"buffers", "images", "shaders"}) {
     const bool buffers = std::strcmp(key, "buffers") == 0;
     const GltfTable list = table_of(j, key);
@@ -419,6 +508,7 @@ void check_gltf_json(const GltfContext& c, const std::string& text) {
       const bool body = c.glb_bin && (v1 ? id == "binary_glTF" || id == "KHR_binary_glTF" : k == 0 && uri == item->end());
       if (body) {
         buffer_bytes[id] = *c.glb_bin;
+        if (v1) sources[id] = BufferSource{{}, c.path, c.glb_bin_offset};
         continue;
       }
       const auto stated = count_of(*item, "byteLength");
@@ -431,11 +521,19 @@ void check_gltf_json(const GltfContext& c, const std::string& text) {
              "the file is truncated or corrupt: re-export it");
       // What assimp reads: the stated length (at most what is there), else all of the data.
       buffer_bytes[id] = have ? stated.value_or(*have) : 0;
+      if (v1 && have) {
+        const std::string u = uri->get<std::string>();
+        if (lower(u.substr(0, 5)) == "data:")
+          sources[id] = BufferSource{data_uri_bytes(u), {}, 0};
+        else
+          sources[id] = BufferSource{{}, (c.folder / u).string(), 0};
+      }
     }
   }
   if (v1 && c.glb_bin) {  // assimp makes the body buffer itself, listed in the JSON or not
     buffer_bytes["binary_glTF"] = *c.glb_bin;
     buffer_bytes["KHR_binary_glTF"] = *c.glb_bin;
+    sources["binary_glTF"] = sources["KHR_binary_glTF"] = BufferSource{{}, c.path, c.glb_bin_offset};
   }
   for (const auto& [key, mesh] : table_of(j, "meshes")) {
     if (!mesh->is_object() || !mesh->contains("primitives") || !(*mesh)["primitives"].is_array()) continue;
@@ -444,7 +542,7 @@ void check_gltf_json(const GltfContext& c, const std::string& text) {
         fail(c.path, "has a line-loop primitive (mode 2), which assimp 5.2.5 cannot read safely",
              "remove line primitives from the file: only triangles are read");
   }
-  check_gltf_ranges(c, j, buffer_bytes, v1);
+  check_gltf_ranges(c, j, buffer_bytes, sources, v1);
 }
 
 GltfContext gltf_context(const std::string& path, const InputLimits& limits) {
@@ -485,6 +583,7 @@ void check_glb(const std::string& path, std::uintmax_t size, const InputLimits& 
     }
   } else {
     c.glb_bin = size - 20 - json_length;  // glTF 1.0 binary: the body after the content
+    c.glb_bin_offset = 20 + static_cast<std::uintmax_t>(json_length);
   }
   check_gltf_json(c, read_bytes(path, 20, json_length));
 }
