@@ -11,7 +11,7 @@ find_package(JPEG REQUIRED)
 
 set(FUZZ_LIB_SOURCES
   core/atomic_file.cpp
-  mesh/trimesh.cpp mesh/subdivide.cpp mesh/io.cpp mesh/io_soup.cpp mesh/repair.cpp mesh/units.cpp mesh/export.cpp
+  mesh/trimesh.cpp mesh/subdivide.cpp mesh/displace.cpp mesh/io.cpp mesh/io_soup.cpp mesh/repair.cpp mesh/units.cpp mesh/uv.cpp mesh/export.cpp
   image/image.cpp image/raster.cpp
   hierarchy/face_hierarchy.cpp hierarchy/neighbourhood.cpp
   eval/result.cpp)

@@ -13,6 +13,10 @@ namespace surftex::fuzz {
 
 inline const std::string& temp_dir() {
   static const std::string dir = [] {
+    // In memory (/dev/shm) where there is one: creating the input file on a disk-backed /tmp
+    // took ~10 % of a small input's time.
+    char shm[] = "/dev/shm/surftex-fuzz-XXXXXX";
+    if (mkdtemp(shm)) return std::string(shm);
     char templ[] = "/tmp/surftex-fuzz-XXXXXX";
     if (!mkdtemp(templ)) std::abort();
     return std::string(templ);

@@ -141,6 +141,30 @@ void hand_written_meshes() {
             "ply\nformat ascii 1.0\ncomment odd but valid\nelement vertex 4\nproperty double x\nproperty double y\n"
             "property double z\nelement face 1\nproperty list uchar int vertex_indices\nproperty uchar red\n"
             "property uchar green\nproperty uchar blue\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3 255 0 0\n");
+  // glTF 1.0 (objects keyed by id; assimp reads it with its own importer): a tetrahedron, as a
+  // .gltf with a data: URI and as a binary glTF 1.0 (KHR_binary_glTF, body = "binary_glTF").
+  const float v[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+  const std::uint16_t ix[12] = {0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3};
+  const std::string tetra = std::string(reinterpret_cast<const char*>(v), sizeof v) +
+                            std::string(reinterpret_cast<const char*>(ix), sizeof ix);
+  const auto gltf1 = [](const std::string& buffer, const std::string& uri, bool binary) {
+    return std::string(binary ? R"({"extensionsUsed":["KHR_binary_glTF"],)" : "{") +
+           R"("asset":{"version":"1.0"},"scene":"s","scenes":{"s":{"nodes":["n"]}},"nodes":{"n":{"meshes":["m"]}},)"
+           R"("meshes":{"m":{"primitives":[{"attributes":{"POSITION":"pos"},"indices":"idx","mode":4}]}},)"
+           R"("accessors":{"pos":{"bufferView":"vp","byteOffset":0,"byteStride":12,"componentType":5126,"count":4,)"
+           R"("type":"VEC3"},"idx":{"bufferView":"vi","byteOffset":0,"componentType":5123,"count":12,"type":"SCALAR"}},)"
+           R"("bufferViews":{"vp":{"buffer":")" + buffer + R"(","byteOffset":0,"byteLength":48,"target":34962},)"
+           R"("vi":{"buffer":")" + buffer + R"(","byteOffset":48,"byteLength":24,"target":34963}},)"
+           R"("buffers":{")" + buffer + R"(":{"byteLength":72,"type":"arraybuffer","uri":")" + uri + R"("}}})";
+  };
+  write_all(dir("mesh_gltf") + "/tetra_gltf1.gltf", gltf1("b", "data:application/octet-stream;base64," + base64(tetra), false));
+  std::string json = gltf1("binary_glTF", "data:,", true);
+  while (json.size() % 4) json += ' ';
+  const auto le32 = [](std::size_t n) {
+    return std::string{char(n), char(n >> 8), char(n >> 16), char(n >> 24)};
+  };
+  write_all(dir("mesh_glb") + "/tetra_gltf1.glb",
+            "glTF" + le32(1) + le32(20 + json.size() + tetra.size()) + le32(json.size()) + le32(0) + json + tetra);
   write_all(dir("mesh_off") + "/ngon_colours.off", "OFF\n# a comment\n5 1 0\n0 0 0\n1 0 0\n1.5 1 0\n0.5 1.5 0\n-0.5 1 0\n5 0 1 2 3 4 255 0 0\n");
 }
 

@@ -29,7 +29,12 @@ ASAN_OPTIONS=detect_leaks=0 "$build/fuzz/make_seed_corpus" "$work/seeds" \
 # allocator_may_return_null: a huge allocation becomes std::bad_alloc (which the readers turn
 # into FormatError) instead of an ASan abort; -rss_limit_mb still catches real memory blow-ups.
 # fuzz/lsan.supp: a leak inside assimp's STL importer (see there).
-export ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=1
+# quarantine_size_mb=16 (default 256): freed memory waits in ASan's quarantine before reuse, and
+# cycling inputs through 256 MiB of it meant fresh pages (page faults, allocator refills) for
+# most allocations: the OBJ target ran at 214 executions per second with it, 500 with 16 MiB.
+# A use after free is still caught while the freed block is among the last 16 MiB freed, which
+# covers the whole of one small input's allocations.
+export ASAN_OPTIONS=allocator_may_return_null=1:detect_leaks=1:quarantine_size_mb=16
 export LSAN_OPTIONS=suppressions=$root/fuzz/lsan.supp
 runs=()
 if [ -n "${FUZZ_RUNS:-}" ]; then runs=(-runs="$FUZZ_RUNS"); fi
