@@ -271,7 +271,13 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
   // files are refused.
   std::string text = read_bytes(path, 0, static_cast<std::size_t>(file_size));
   {
-    const std::size_t k0 = text.find_first_not_of(" \t\r\n");
+    // (CGAL skips '#' comment lines before the keyword too: a COFF after one went unseen and
+    // overflowed again, found by fuzzing.)
+    std::size_t k0 = text.find_first_not_of(" \t\r\n");
+    while (k0 != std::string::npos && text[k0] == '#') {
+      const std::size_t eol = text.find('\n', k0);
+      k0 = eol == std::string::npos ? eol : text.find_first_not_of(" \t\r\n", eol);
+    }
     // The keyword as CGAL reads it: the prefix letters, then "OFF" (whatever follows).
     const std::size_t off = k0 == std::string::npos ? k0 : text.find("OFF", k0);
     const std::string prefix = off == std::string::npos || off - k0 > 8 ? "-" : text.substr(k0, off - k0);
