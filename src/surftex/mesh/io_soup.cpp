@@ -7,6 +7,7 @@
 #include <CGAL/Simple_cartesian.h>
 
 #include <algorithm>
+#include <cctype>
 #include <new>
 #include <sstream>
 
@@ -281,10 +282,20 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
     // The keyword as CGAL reads it: the prefix letters, then "OFF" (whatever follows).
     const std::size_t off = k0 == std::string::npos ? k0 : text.find("OFF", k0);
     const std::string prefix = off == std::string::npos || off - k0 > 8 ? "-" : text.substr(k0, off - k0);
-    const std::size_t line_end = off == std::string::npos ? off : text.find('\n', off);
-    const bool binary = off != std::string::npos &&
-                        text.substr(off, line_end == std::string::npos ? std::string::npos : line_end - off).find("BINARY") !=
-                            std::string::npos;
+    // Binary as CGAL decides it (File_header_OFF): the next word after the keyword, past blanks
+    // and '#' comments, is exactly BINARY. ("BINARY" anywhere on the line was taken as binary, left
+    // an ascii COFF unstripped, and overflowed: found by fuzzing.)
+    bool binary = false;
+    if (off != std::string::npos) {
+      std::size_t q = off + 3;
+      for (;;) {
+        q = text.find_first_not_of(" \t\r\n", q);
+        if (q == std::string::npos || text[q] != '#') break;
+        q = text.find('\n', q);
+      }
+      binary = q != std::string::npos && text.compare(q, 6, "BINARY") == 0 &&
+               (q + 6 == text.size() || !std::isalnum(static_cast<unsigned char>(text[q + 6])));
+    }
     if (prefix.find_first_not_of("STCN4n") == std::string::npos) {
       if (prefix.find_first_of("4n") != std::string::npos)
         fail(path, "homogeneous or n-dimensional OFF ('" + one_line(prefix) + "OFF') is not read",
