@@ -272,12 +272,14 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
   // files are refused.
   std::string text = read_bytes(path, 0, static_cast<std::size_t>(file_size));
   {
+    // Blanks as CGAL skips them (isspace: \\v and \\f too, found by fuzzing).
+    static const char* const kBlank = " \t\r\n\v\f";
     // (CGAL skips '#' comment lines before the keyword too: a COFF after one went unseen and
     // overflowed again, found by fuzzing.)
-    std::size_t k0 = text.find_first_not_of(" \t\r\n");
+    std::size_t k0 = text.find_first_not_of(kBlank);
     while (k0 != std::string::npos && text[k0] == '#') {
       const std::size_t eol = text.find('\n', k0);
-      k0 = eol == std::string::npos ? eol : text.find_first_not_of(" \t\r\n", eol);
+      k0 = eol == std::string::npos ? eol : text.find_first_not_of(kBlank, eol);
     }
     // The keyword as CGAL reads it: the prefix letters, then "OFF" (whatever follows).
     const std::size_t off = k0 == std::string::npos ? k0 : text.find("OFF", k0);
@@ -289,7 +291,7 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
     if (off != std::string::npos) {
       std::size_t q = off + 3;
       for (;;) {
-        q = text.find_first_not_of(" \t\r\n", q);
+        q = text.find_first_not_of(kBlank, q);
         if (q == std::string::npos || text[q] != '#') break;
         q = text.find('\n', q);
       }
