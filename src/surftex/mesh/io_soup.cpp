@@ -272,7 +272,7 @@ void read_off(const std::string& path, std::uintmax_t file_size, const InputLimi
   // files are refused.
   std::string text = read_bytes(path, 0, static_cast<std::size_t>(file_size));
   {
-    // Blanks as CGAL skips them (isspace: \\v and \\f too, found by fuzzing).
+    // Blanks as CGAL skips them (isspace: \v and \f too, found by fuzzing).
     static const char* const kBlank = " \t\r\n\v\f";
     // (CGAL skips '#' comment lines before the keyword too: a COFF after one went unseen and
     // overflowed again, found by fuzzing.)
