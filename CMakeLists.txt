@@ -54,7 +54,7 @@ endif()
 target_compile_definitions(surftex PUBLIC SURFTEX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(surftex
   PUBLIC OpenMP::OpenMP_CXX Threads::Threads
-  PRIVATE assimp::assimp PkgConfig::STB ZLIB::ZLIB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+  PRIVATE PkgConfig::STB assimp::assimp ZLIB::ZLIB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
 # CGAL (and its -frounding-math) only reaches the files rooms list in SURFTEX_CGAL_SOURCES,
 # compiled as one unity translation unit (CGAL's headers are the slowest part of the build).
 if(SURFTEX_CGAL_SOURCES)
