@@ -55,6 +55,7 @@ target_compile_definitions(surftex PUBLIC SURFTEX_VERSION="${PROJECT_VERSION}")
 target_link_libraries(surftex
   PUBLIC OpenMP::OpenMP_CXX Threads::Threads
   PRIVATE assimp::assimp PkgConfig::STB ZLIB::ZLIB PkgConfig::OSMESA TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+target_link_libraries(surftex PRIVATE Eigen3::Eigen)  # eval/spectrum.cpp: Eigen's FFT module
 # CGAL (and its -frounding-math) only reaches the files rooms list in SURFTEX_CGAL_SOURCES,
 # compiled as one unity translation unit (CGAL's headers are the slowest part of the build).
 if(SURFTEX_CGAL_SOURCES)

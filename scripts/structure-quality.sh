@@ -3,8 +3,8 @@
 # than SAMPLE px centre-cropped to SAMPLE x SAMPLE, smaller ones whole) on a PLANE x PLANE
 # plane, K = LEVELS, seed SEED, once per configuration of CONFIGS (";"-separated lists of synth
 # flags, each named by its first word after "name="), measured with `surftex eval` on the PNG:
-# the element-size error and W1 against the sample's pixels (docs/metrics.md), and synthesis
-# seconds. Writes $OUT (default BUILD/structure_quality.md).
+# the element-size error, the spectrum error and W1 against the sample's pixels
+# (docs/metrics.md), and synthesis seconds. Writes $OUT (default BUILD/structure_quality.md).
 set -euo pipefail
 BUILD=${1:-build}
 cd "$(dirname "$0")/.."
@@ -27,12 +27,12 @@ IFS=';' read -r -a configs <<< "$CONFIGS"
 {
   echo "Planes $PLANE x $PLANE, K = $LEVELS, seed $SEED, samples centre-cropped to at most $SAMPLE px,"
   echo "commit $(git rev-parse --short HEAD 2>/dev/null || echo unknown). Per configuration: element-size error"
-  echo "(log2 units), histogram W1 against the sample's pixels (0-255), synthesis seconds."
+  echo "(log2 units), spectrum error (log2 units), histogram W1 against the sample's pixels (0-255), synthesis seconds."
   echo
   printf '| texture |'
-  for c in "${configs[@]}"; do printf ' %s elem | %s W1 | %s s |' "${c%%=*}" "${c%%=*}" "${c%%=*}"; done
+  for c in "${configs[@]}"; do printf ' %s elem | %s spec | %s W1 | %s s |' "${c%%=*}" "${c%%=*}" "${c%%=*}" "${c%%=*}"; done
   printf '\n|---|'
-  for c in "${configs[@]}"; do printf -- '--:|--:|--:|'; done
+  for c in "${configs[@]}"; do printf -- '--:|--:|--:|--:|'; done
   printf '\n'
 } > "$OUT"
 for t in $TEXTURES; do
@@ -45,10 +45,10 @@ for t in $TEXTURES; do
     "$CLI" synth --sample "$W/$t.png" --plane "$PLANE" --levels "$LEVELS" --seed "$SEED" "${flags[@]}" \
       --out "$W/$t.$name.png" --stats "$W/$t.$name.stats.json" --quiet
     "$CLI" eval --sample "$W/$t.png" --result "$W/$t.$name.png" --queries 1 --json > "$W/$t.$name.eval.json"
-    read -r elem w1 <<< "$("$TOOL" get "$W/$t.$name.eval.json" element_size_error histogram_w1)"
+    read -r elem spec w1 <<< "$("$TOOL" get "$W/$t.$name.eval.json" element_size_error spectrum_error histogram_w1)"
     secs=$("$TOOL" get "$W/$t.$name.stats.json" seconds.synthesis)
-    row="$row $elem | $w1 | $secs |"
-    echo "structure-quality: $t $name: element error $elem, W1 $w1, $secs s" >&2
+    row="$row $elem | $spec | $w1 | $secs |"
+    echo "structure-quality: $t $name: element error $elem, spectrum error $spec, W1 $w1, $secs s" >&2
     [ -n "${KEEP:-}" ] && mkdir -p "$KEEP" && cp "$W/$t.$name.png" "$KEEP/"
   done
   echo "$row" >> "$OUT"

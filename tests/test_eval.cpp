@@ -15,6 +15,7 @@
 #include "surftex/eval/emd.h"
 #include "surftex/eval/evaluate.h"
 #include "surftex/eval/metrics.h"
+#include "surftex/eval/spectrum.h"
 #include "surftex/eval/result.h"
 #include "surftex/image/image.h"
 #include "surftex/mesh/export.h"
@@ -490,4 +491,77 @@ TEST(Elements, TilingTheSampleScoresZero) {
     p = RGB{v, v, v};
   }
   EXPECT_GT(element_size_error(crop, noise).error, 1.0);
+}
+
+// ---------------------------------------------------------------- spectrum error
+
+namespace {
+Image crop_of(const Image& s, int n, int x0, int y0) {
+  Image c(n, n);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) c.at(x, y) = s.at(x + x0, y + y0);
+  return c;
+}
+// Blurred (Gaussian, sigma px) and grey: the spectrum is of the grey image, and the blur is
+// linear, so blurring the grey image is blurring the colours.
+Image blurred(const Image& img, double sigma) { return blurred_grey(img, sigma); }
+}  // namespace
+
+// White noise of variance s^2 has power s^2 on every ring (the Hann window's normalisation).
+TEST(Spectrum, WhiteNoiseIsFlatAtItsVariance) {
+  Image noise(128, 128);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  for (RGB& p : noise.pixels) {
+    const float v = u(rng);
+    p = RGB{v, v, v};
+  }
+  const std::vector<double> p = radial_power_spectrum(noise, 0, 0, 128, 128);
+  ASSERT_EQ(p.size(), 64u);
+  for (std::size_t r = 4; r < p.size(); ++r) EXPECT_NEAR(p[r], 1.0 / 12.0, 0.5 / 12.0) << "ring " << r + 1;
+  EXPECT_THROW(radial_power_spectrum(noise, 100, 0, 64, 64), InvalidArgument);  // outside the image
+  EXPECT_THROW(radial_power_spectrum(noise, 0, 0, 3, 64), InvalidArgument);
+}
+
+TEST(Spectrum, IdenticalContrastOtherCropBlurAndNoise) {
+  const Image g = texture("gravel.png");
+  const Image crop = crop_of(g, 96, 40, 40);
+  const SpectrumReport same = spectrum_error(crop, crop);
+  EXPECT_EQ(same.error, 0.0);
+  ASSERT_EQ(same.sample.size(), 24u);  // Welch: sub-windows of 48 px, rings 1 .. 24
+  // Half the contrast: the same shape of spectrum (the level is the histogram's business).
+  Image flat = crop;
+  for (RGB& p : flat.pixels)
+    for (float& c : p) c = 0.5f + 0.5f * (c - 0.5f);
+  EXPECT_LT(spectrum_error(crop, flat).error, 1e-4);
+  // Another crop of the same texture: the same spectrum up to the sampling noise.
+  EXPECT_LT(spectrum_error(crop, crop_of(g, 96, 140, 150)).error, 0.3);
+  // Blur takes power off the high rings, the more the wider; it scores clearly worse.
+  const SpectrumReport b1 = spectrum_error(crop, blurred(crop, 1.0)), b2 = spectrum_error(crop, blurred(crop, 2.0));
+  EXPECT_GT(b1.error, 1.0);
+  EXPECT_GT(b2.error, b1.error + 1.0);
+  EXPECT_LT(b1.high, -1.0);                        // the result has less power at the top
+  EXPECT_LT(std::abs(b1.low), std::abs(b1.high));  // and nearly the same share at the bottom
+  // White noise of the sample's variance: too much power at the top, too little at the
+  // bottom.
+  auto grey = [](const RGB& p) { return (double(p[0]) + p[1] + p[2]) / 3.0; };
+  double mean = 0, var = 0;
+  for (const RGB& p : crop.pixels) mean += grey(p);
+  mean /= static_cast<double>(crop.pixels.size());
+  for (const RGB& p : crop.pixels) var += (grey(p) - mean) * (grey(p) - mean);
+  var /= static_cast<double>(crop.pixels.size());
+  Image noise(96, 96);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(mean, std::sqrt(var));
+  for (RGB& p : noise.pixels) {
+    const float v = static_cast<float>(n(rng));
+    p = RGB{v, v, v};
+  }
+  const SpectrumReport wn = spectrum_error(crop, noise);
+  EXPECT_GT(wn.error, 1.0);
+  EXPECT_GT(wn.high, 0.5);
+  EXPECT_LT(wn.low, -0.5);
+  Image big(192, 192);
+  EXPECT_THROW(spectrum_error(big, crop), InvalidArgument);  // result smaller than the sample
+  EXPECT_THROW(spectrum_error(Image(), crop), InvalidArgument);
 }

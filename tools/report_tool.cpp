@@ -127,11 +127,12 @@ int html(const std::string& manifest, const std::string& dir) {
       };
       c.j = read_json(c.eval);
       // Planar cases: the eval of the PNG itself (X.pix.eval.json beside X.eval.json) gives the
-      // pixel figures: the element-size error and W1 against the sample's pixels.
+      // pixel figures: the element-size and spectrum errors and W1 against the sample's pixels.
       const std::string suffix = ".eval.json";
       if (c.eval.size() > suffix.size() && c.eval.compare(c.eval.size() - suffix.size(), suffix.size(), suffix) == 0) {
         const json px = read_json(c.eval.substr(0, c.eval.size() - suffix.size()) + ".pix.eval.json");
         if (px.contains("element_size_error")) c.j["element_size_error"] = px["element_size_error"];
+        if (px.contains("spectrum_error")) c.j["spectrum_error"] = px["spectrum_error"];
         if (px.contains("histogram_w1")) c.j["histogram_w1_px"] = px["histogram_w1"];
       }
       g->cases.push_back(std::move(c));
@@ -149,20 +150,21 @@ int html(const std::string& manifest, const std::string& dir) {
        "code{font-size:11px;word-break:break-all}</style></head><body>\n<h1>surftex: the paper against its baselines</h1>\n";
   h << "<p>Metrics (docs/metrics.md): <b>W1</b> = histogram_w1 and <b>EMD</b> = histogram_emd_rgb (0-255 units, lower is "
        "closer to the sample's colour distribution); <b>elem</b> = element_size_error of the planar PNG (log2 units: 1 = "
-       "elements twice or half the sample's size) and <b>W1 px</b> its histogram_w1 against the sample's pixels; <b>BER k</b> = band_energy_ratio of Laplacian level k (1 = the "
+       "elements twice or half the sample's size), <b>spec</b> = its spectrum_error (log2 units: 1 = twice or half the "
+       "sample's power per frequency ring, on average) and <b>W1 px</b> its histogram_w1 against the sample's pixels; <b>BER k</b> = band_energy_ratio of Laplacian level k (1 = the "
        "sample's energy in that band); <b>NE k</b> = neighbourhood_error at level k (0-255 units, Euclidean over the "
        "whole neighbourhood vector; lower = every local neighbourhood looks like one of the sample's); <b>reuse</b> at "
        "the finest level: max count of an analysis face, fraction never used.</p>\n<table>";
   for (const auto& [k, v] : meta) h << "<tr><th class=l>" << esc(k) << "</th><td class=l>" << esc(v) << "</td></tr>";
   h << "</table>\n";
 
-  tsv << "group\tmethod\thistogram_w1\thistogram_emd_rgb\telement_size_error\thistogram_w1_px";
+  tsv << "group\tmethod\thistogram_w1\thistogram_emd_rgb\telement_size_error\tspectrum_error\thistogram_w1_px";
   for (int k = 1; k < 4; ++k) tsv << "\tber" << k;
   for (int k = 0; k < 4; ++k) tsv << "\tne" << k;
   tsv << "\treuse_max\tnever_used\tsynth_seconds\n";
 
-  md << "| case | method | W1 | EMD | elem | W1 px | BER 1 | BER 2 | BER 3 | NE 0 | NE 1 | NE 2 | NE 3 | reuse max | never used | s |\n";
-  md << "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n";
+  md << "| case | method | W1 | EMD | elem | spec | W1 px | BER 1 | BER 2 | BER 3 | NE 0 | NE 1 | NE 2 | NE 3 | reuse max | never used | s |\n";
+  md << "|---|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|\n";
   for (const Group& g : groups) {
     h << "<h2 id=\"" << esc(g.id) << "\">" << esc(g.title) << "</h2>\n";
     if (!g.note.empty()) h << "<p>" << esc(g.note) << "</p>\n";
@@ -170,7 +172,7 @@ int html(const std::string& manifest, const std::string& dir) {
     for (const Case& c : g.cases)
       h << "<figure><img class=t src=\"" << esc(c.image) << "\" height=192><figcaption>" << esc(c.method)
         << "</figcaption></figure>";
-    h << "</div>\n<table><tr><th class=l>method</th><th>W1</th><th>EMD</th><th>elem</th><th>W1 px</th>";
+    h << "</div>\n<table><tr><th class=l>method</th><th>W1</th><th>EMD</th><th>elem</th><th>spec</th><th>W1 px</th>";
     const int K = g.cases.empty() ? 4 : static_cast<int>(num(g.cases[0].j, "levels"));
     for (int k = 1; k < K; ++k) h << "<th>BER " << k << "</th>";
     for (int k = 0; k < K; ++k) h << "<th>NE " << k << "</th>";
@@ -185,6 +187,7 @@ int html(const std::string& manifest, const std::string& dir) {
     const double bw = best_of([](const json& j) { return num(j, "histogram_w1"); });
     const double be = best_of([](const json& j) { return num(j, "histogram_emd_rgb"); });
     const double bel = best_of([](const json& j) { return num(j, "element_size_error"); });
+    const double bsp = best_of([](const json& j) { return num(j, "spectrum_error"); });
     const double bwp = best_of([](const json& j) { return num(j, "histogram_w1_px"); });
     for (const Case& c : g.cases) {
       const json& j = c.j;
@@ -195,6 +198,7 @@ int html(const std::string& manifest, const std::string& dir) {
       cell(num(j, "histogram_w1"), num(j, "histogram_w1") == bw);
       cell(num(j, "histogram_emd_rgb"), num(j, "histogram_emd_rgb") == be);
       cell(num(j, "element_size_error"), num(j, "element_size_error") == bel);
+      cell(num(j, "spectrum_error"), num(j, "spectrum_error") == bsp);
       cell(num(j, "histogram_w1_px"), num(j, "histogram_w1_px") == bwp);
       for (int k = 1; k < K; ++k) {
         const std::size_t i = static_cast<std::size_t>(k - 1);
@@ -210,12 +214,14 @@ int html(const std::string& manifest, const std::string& dir) {
       cell(reuse_last(j, "never_used"), false, 3);
       cell(num(j, "synth_seconds"), false, 1);
       h << "<td class=l><code>" << esc(c.command) << "</code></td></tr>\n";
-      if (j.contains("note")) h << "<tr><td class=l colspan=20>" << esc(j["note"].get<std::string>()) << "</td></tr>\n";
+      if (j.contains("note")) h << "<tr><td class=l colspan=21>" << esc(j["note"].get<std::string>()) << "</td></tr>\n";
 
       tsv << g.id << '\t' << c.method << '\t' << fmt(num(j, "histogram_w1"), 4) << '\t' << fmt(num(j, "histogram_emd_rgb"), 4)
-          << '\t' << fmt(num(j, "element_size_error"), 4) << '\t' << fmt(num(j, "histogram_w1_px"), 4);
+          << '\t' << fmt(num(j, "element_size_error"), 4) << '\t' << fmt(num(j, "spectrum_error"), 4) << '\t'
+          << fmt(num(j, "histogram_w1_px"), 4);
       md << "| " << g.id << " | " << c.method << " | " << fmt(num(j, "histogram_w1")) << " | " << fmt(num(j, "histogram_emd_rgb"))
-         << " | " << fmt(num(j, "element_size_error")) << " | " << fmt(num(j, "histogram_w1_px"));
+         << " | " << fmt(num(j, "element_size_error")) << " | " << fmt(num(j, "spectrum_error")) << " | "
+         << fmt(num(j, "histogram_w1_px"));
       for (int k = 1; k < 4; ++k) {
         tsv << '\t' << fmt(at(j, "band_energy_ratio", k - 1), 4);
         md << " | " << fmt(at(j, "band_energy_ratio", k - 1), 3);

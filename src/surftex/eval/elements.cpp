@@ -92,6 +92,16 @@ ElementSizes element_sizes(const Image& grey, float threshold, int x0, int y0, i
   return s;
 }
 
+// Windows of the sample's size covering the result: along each axis as many as it takes
+// (ceil(R / w)), spread evenly from one border to the other (they overlap where R is not a
+// multiple of w), so that every pixel is measured and none is favoured by position.
+std::vector<int> covering_window_starts(int R, int w) {
+  const int n = (R + w - 1) / w;
+  std::vector<int> s;
+  for (int i = 0; i < n; ++i) s.push_back(n == 1 ? 0 : static_cast<int>((static_cast<std::int64_t>(R - w) * i) / (n - 1)));
+  return s;
+}
+
 ElementReport element_size_error(const Image& sample, const Image& result) {
   if (sample.empty() || result.empty()) throw InvalidArgument("element sizes: empty image");
   const int w = sample.width, h = sample.height;
@@ -103,19 +113,10 @@ ElementReport element_size_error(const Image& sample, const Image& result) {
   const Image gs = blurred_grey(sample), gr = blurred_grey(result);
   rep.threshold = otsu_threshold(gs);
   rep.sample = element_sizes(gs, rep.threshold, 0, 0, w, h);
-  // Windows of the sample's size covering the result: along each axis as many as it takes
-  // (ceil(R / w)), spread evenly from one border to the other (they overlap where R is not a
-  // multiple of w), so that every pixel is measured and none is favoured by position.
-  auto starts = [](int R, int w) {
-    const int n = (R + w - 1) / w;
-    std::vector<int> s;
-    for (int i = 0; i < n; ++i) s.push_back(n == 1 ? 0 : static_cast<int>((static_cast<std::int64_t>(R - w) * i) / (n - 1)));
-    return s;
-  };
   double sb = 0, sd = 0;
   int n = 0;
-  for (int y0 : starts(result.height, h))
-    for (int x0 : starts(result.width, w)) {
+  for (int y0 : covering_window_starts(result.height, h))
+    for (int x0 : covering_window_starts(result.width, w)) {
       const ElementSizes e = element_sizes(gr, rep.threshold, x0, y0, w, h);
       sb += e.bright, sd += e.dark, ++n;
     }

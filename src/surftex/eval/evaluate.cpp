@@ -155,8 +155,10 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
     if (result.image.width >= ex.image().width && result.image.height >= ex.image().height) {
       rep.elements = element_size_error(ex.image(), result.image);
       rep.element_size_error = rep.elements.error;
+      rep.spectrum = spectrum_error(ex.image(), result.image);
+      rep.spectrum_error = rep.spectrum.error;
     } else {
-      rep.warnings.push_back("element-size error not measured: the result (" + std::to_string(result.image.width) +
+      rep.warnings.push_back("element-size and spectrum errors not measured: the result (" + std::to_string(result.image.width) +
                              " px) is smaller than the sample (" + std::to_string(ex.image().width) + " px)");
     }
     rep.orientation = compare_orientation(result.image, ex.image(), options.direction_deg);
@@ -254,6 +256,7 @@ std::string eval_json(const EvalReport& r) {
   j["histogram_w1_grid"] = r.histogram_w1_grid;
   j["sample_grid_w1"] = r.sample_grid_w1;
   j["element_size_error"] = r.element_size_error;
+  j["spectrum_error"] = r.spectrum_error;
   if (r.orientation) {
     const OrientationReport& o = *r.orientation;
     j["orientation"] = {{"angle_deg_result", o.angle_deg_result}, {"angle_deg_sample", o.angle_deg_sample},
@@ -265,6 +268,8 @@ std::string eval_json(const EvalReport& r) {
     j["element_sizes"] = {{"threshold", r.elements.threshold},
                           {"sample", {{"bright", r.elements.sample.bright}, {"dark", r.elements.sample.dark}}},
                           {"result", {{"bright", r.elements.result.bright}, {"dark", r.elements.result.dark}}}};
+  if (!std::isnan(r.spectrum_error))
+    j["spectrum"] = {{"low", r.spectrum.low}, {"high", r.spectrum.high}, {"rings", r.spectrum.sample.size()}};
   j["histogram_emd_rgb"] = r.histogram_emd_rgb;
   j["emd_bins"] = r.emd_bins;
   j["emd_nonempty_bins"] = {{"result", r.emd_bins_result}, {"sample", r.emd_bins_sample}};
@@ -320,6 +325,9 @@ std::string eval_text(const EvalReport& r) {
     add("element-size error          %8.3f   (log2 sizes, bright %.2f / %.2f, dark %.2f / %.2f result / sample)\n",
         r.element_size_error, r.elements.result.bright, r.elements.sample.bright, r.elements.result.dark,
         r.elements.sample.dark);
+  if (!std::isnan(r.spectrum_error))
+    add("spectrum error              %8.3f   (mean |log2| power ratio over %zu rings; low %+.2f, high %+.2f result - sample)\n",
+        r.spectrum_error, r.spectrum.sample.size(), r.spectrum.low, r.spectrum.high);
   add("histogram EMD RGB (0-255)   %8.3f   (%d^3 bins; %lld result, %lld sample non-empty)\n", r.histogram_emd_rgb,
       r.emd_bins, static_cast<long long>(r.emd_bins_result), static_cast<long long>(r.emd_bins_sample));
   if (!r.note.empty()) add("%s\n", r.note.c_str());

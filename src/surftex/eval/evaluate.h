@@ -11,6 +11,7 @@
 
 #include "surftex/eval/elements.h"
 #include "surftex/eval/orientation.h"
+#include "surftex/eval/spectrum.h"
 #include "surftex/eval/result.h"
 #include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
@@ -61,6 +62,9 @@ struct EvalReport {
   /// Image results only (NaN for meshes): the element-size error (eval/elements.h).
   double element_size_error = kNaN;
   ElementReport elements;
+  /// Image results only (NaN for meshes): the spectrum error (eval/spectrum.h), log2 units.
+  double spectrum_error = kNaN;
+  SpectrumReport spectrum;
   /// Image results only: structure-tensor orientation of result and sample (eval/orientation.h).
   std::optional<OrientationReport> orientation;
   double histogram_emd_rgb = kNaN;  ///< 0-255 units
