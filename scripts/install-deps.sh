@@ -6,7 +6,7 @@ set -euo pipefail
 PACKAGES=(
   build-essential cmake pkg-config
   libcgal-dev          # isotropic remeshing, PLY/OFF soup readers (remesh.cpp + io_soup.cpp: one unity TU)
-  libeigen3-dev        # CGAL's LSCM chart flattening (bake/atlas_cgal.cpp) solves with Eigen
+  libeigen3-dev        # CGAL's LSCM chart flattening (bake/atlas_cgal.cpp) solves with Eigen; eval/spectrum.cpp: its FFT module
   libassimp-dev        # mesh readers: OBJ, PLY, OFF, STL, glTF/GLB
   libstb-dev           # PNG/JPEG decode, PNG encode
   zlib1g-dev           # image.cpp: counts a PNG's inflated bytes before stb inflates (decompression bombs)

@@ -20,6 +20,9 @@ FACES=${FACES:-24000}
 SAMPLE_MAX=${SAMPLE_MAX:-128}
 QUERIES=${QUERIES:-8000}
 METHODS=${METHODS:-"paper greedy no-replacement random-init wei-levoy triplanar"}
+# Configurations beyond the methods: ";"-separated "LABEL=FLAGS" (the paper's method plus FLAGS,
+# shown as LABEL), e.g. the coherence bias of docs/method.md ("Structure").
+VARIANTS=${VARIANTS-"coherent=--coherence 1 --passes 2"}
 TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
 MESHES=${MESHES:-"bunny mech_holes"}
 MESH_TEXTURES=${MESH_TEXTURES:-"burlwood walnut_burl"}
@@ -34,6 +37,8 @@ M="$R/manifest.tsv"
 : > "$M"
 t_start=$(date +%s)
 runs=0
+variants=()
+[ -n "$VARIANTS" ] && IFS=';' read -r -a variants <<< "$VARIANTS"
 commit="$(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
 if [ -n "$(git status --porcelain --untracked-files=no 2>/dev/null)" ]; then commit="$commit (+ uncommitted changes)"; fi
 
@@ -51,19 +56,21 @@ prepare_sample() {
   fi
 }
 
-# run_case GROUP METHOD SAMPLE TARGET_ARGS...
+# run_case GROUP LABEL SAMPLE METHOD_FLAGS TARGET_ARGS... (METHOD_FLAGS: one word-split string)
 run_case() {
   local group=$1 method=$2 sample=$3
-  shift 3
+  local -a mflags
+  read -r -a mflags <<< "$4"
+  shift 4
   local base="$R/data/${group//\//_}_$method" img="img/${group//\//_}_$method.png"
-  local cmd="surftex synth --sample $sample $* --levels $LEVELS --seed $SEED --method $method --out $img"
+  local cmd="surftex synth --sample $sample $* --levels $LEVELS --seed $SEED ${mflags[*]} --out $img"
   local t0=$(date +%s)
-  "$CLI" synth --sample "$sample" "$@" --levels "$LEVELS" --seed "$SEED" --method "$method" \
+  "$CLI" synth --sample "$sample" "$@" --levels "$LEVELS" --seed "$SEED" "${mflags[@]}" \
     --out "$R/$img" --out "$base.ply" --stats "$base.stats.json" --quiet
   "$CLI" eval --sample "$sample" --result "$base.ply" --stats "$base.stats.json" --queries "$QUERIES" --json \
     > "$base.eval.json"
   rm -f "$base.ply"
-  if [[ $group == plane/* ]]; then  # the PNG itself: element sizes and W1 against the pixels
+  if [[ $group == plane/* ]]; then  # the PNG itself: element sizes, spectrum, W1 against the pixels
     "$CLI" eval --sample "$sample" --result "$R/$img" --queries 1 --json > "$base.pix.eval.json"
   fi
   printf 'case\t%s\t%s\t%s\t%s\t%s\n' "$group" "$method" "$img" "data/$(basename "$base").eval.json" "$cmd" >> "$M"
@@ -74,14 +81,18 @@ run_case() {
 for t in $TEXTURES; do
   note=$(prepare_sample "$t")
   printf 'group\tplane/%s\t%s: planar %d x %d\t%s\t%s\n' "$t" "$t" "$PLANE" "$PLANE" "img/${t}_sample.png" "$note" >> "$M"
-  for m in $METHODS; do run_case "plane/$t" "$m" "$R/img/${t}_sample.png" --plane "$PLANE"; done
+  for m in $METHODS; do run_case "plane/$t" "$m" "$R/img/${t}_sample.png" "--method $m" --plane "$PLANE"; done
+  for v in "${variants[@]}"; do run_case "plane/$t" "${v%%=*}" "$R/img/${t}_sample.png" "--method paper ${v#*=}" --plane "$PLANE"; done
 done
 for mesh in $MESHES; do
   for t in $MESH_TEXTURES; do
     [ -f "$R/img/${t}_sample.png" ] || note=$(prepare_sample "$t")
     printf 'group\t%s/%s\t%s on %s.obj, %s finest faces\t%s\t%s\n' "$mesh" "$t" "$t" "$mesh" "$FACES" "img/${t}_sample.png" \
       "render of the PLY; metrics on the PLY (hierarchy rebuilt from the face numbering)" >> "$M"
-    for m in $METHODS; do run_case "$mesh/$t" "$m" "$R/img/${t}_sample.png" --mesh "$DATA/meshes/$mesh.obj" --faces "$FACES"; done
+    for m in $METHODS; do run_case "$mesh/$t" "$m" "$R/img/${t}_sample.png" "--method $m" --mesh "$DATA/meshes/$mesh.obj" --faces "$FACES"; done
+    for v in "${variants[@]}"; do
+      run_case "$mesh/$t" "${v%%=*}" "$R/img/${t}_sample.png" "--method paper ${v#*=}" --mesh "$DATA/meshes/$mesh.obj" --faces "$FACES"
+    done
   done
 done
 
