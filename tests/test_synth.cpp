@@ -4,6 +4,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -272,6 +273,28 @@ TEST(CoherenceBias, ExactEqualsBruteForceAndThreads) {
   SynthesisOptions bad;
   bad.coherence = -1;
   EXPECT_THROW(run_plane(s, K, 32, bad), InvalidArgument);
+}
+
+// The slope of kappa over the levels: 1 is the default's bytes, 0 (the same kappa at every
+// level) changes the coarse levels' choices, and the range is checked.
+TEST(CoherenceBias, SlopeOverTheLevels) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  SynthesisOptions opt;
+  opt.coherence = 1.0;
+  opt.passes = 2;
+  opt.seed = 5;
+  const FaceSignal base = run_plane(s, K, 32, opt)->result.G.back();
+  opt.coherence_slope = 1.0;
+  EXPECT_EQ(base, run_plane(s, K, 32, opt)->result.G.back());
+  opt.coherence_slope = 0.0;
+  const FaceSignal flat = run_plane(s, K, 32, opt)->result.G.back();
+  EXPECT_NE(base, flat);
+  EXPECT_EQ(flat, run_plane(s, K, 32, opt)->result.G.back());  // deterministic
+  for (double bad : {-2.5, 2.5, std::nan("")}) {
+    opt.coherence_slope = bad;
+    EXPECT_THROW(run_plane(s, K, 32, opt), InvalidArgument) << bad;
+  }
 }
 
 // find_coherent on one query: factor 1 keeps the best overall (unless the coherent best ties

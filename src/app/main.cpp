@@ -126,6 +126,9 @@ int main(int argc, char** argv) {
   synth->add_option("--coherence", job.synthesis.coherence,
                     "coherence bias kappa: prefer the neighbours' coherent candidates (keeps elements whole; 0: off)")
       ->capture_default_str();
+  synth->add_option("--coherence-slope", job.synthesis.coherence_slope,
+                    "kappa at level k is kappa 2^(slope (k - K + 1)): 1 halves it per coarser level, 0 keeps it, -1 doubles it")
+      ->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
   std::string direction;

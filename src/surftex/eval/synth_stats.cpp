@@ -22,7 +22,7 @@ std::string to_json(const SynthStats& s) {
   if (s.approx_from_level) j["approx_from_level"] = *s.approx_from_level;
   j["penalty_base"] = s.penalty_base;
   j["passes"] = s.passes;
-  if (s.coherence > 0) j["coherence"] = s.coherence;
+  if (s.coherence > 0) j["coherence"] = s.coherence, j["coherence_slope"] = s.coherence_slope;
   j["sample"] = {{"path", s.sample.path}, {"width", s.sample.width}, {"height", s.sample.height}, {"used_px", s.sample.used_px}};
   if (s.mesh) j["mesh"] = *s.mesh; else j["plane"] = s.plane;
   if (s.finest) j["finest"] = nlohmann::ordered_json::parse(surface_fit_json(*s.finest));
@@ -79,6 +79,7 @@ SynthStats parse_synth_stats(const std::string& text) {
     get("penalty_base", s.penalty_base);
     get("passes", s.passes);
     get("coherence", s.coherence);
+    get("coherence_slope", s.coherence_slope);
     if (j.contains("sample") && j["sample"].is_object()) {
       const auto& a = j["sample"];
       s.sample = {a.value("path", std::string()), a.value("width", 0), a.value("height", 0), a.value("used_px", 0)};

@@ -33,6 +33,7 @@ struct SynthStats {
   double penalty_base = 0;
   int passes = 0;
   double coherence = 0;  ///< the coherence bias kappa (written when > 0)
+  double coherence_slope = 1;  ///< its slope over the levels (written with it)
   struct Sample {
     std::string path;
     int width = 0, height = 0, used_px = 0;

@@ -267,6 +267,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
     throw InvalidArgument("--coherence must be in [0, " + std::to_string(static_cast<int>(kMaxCoherence)) + "] (0: off)");
+  if (!(opt.coherence_slope >= -2 && opt.coherence_slope <= 2))
+    throw InvalidArgument("--coherence-slope must be in [-2, 2] (1: halved per coarser level; 0: the same at every level)");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
   DirectionField field;
@@ -371,9 +373,9 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       // large structure) it searches all candidates with its (1 + e) bound.
       // With a coherence bias (options.coherence > 0), from level 1 on, every face prefers the
       // best of its coherent candidates unless the best overall is closer by more than
-      // (1 + 2^(k - (K-1)) kappa)^2 in squared distance (Hertzmann et al. 2001, section 3.2: the
-      // bias shrinks towards coarse levels), so that coherent pieces of the sample are copied
-      // whole (Ashikhmin 2001).
+      // (1 + 2^(slope (k - (K-1))) kappa)^2 in squared distance (slope 1, the default:
+      // Hertzmann et al. 2001, section 3.2, the bias shrinks towards coarse levels), so that
+      // coherent pieces of the sample are copied whole (Ashikhmin 2001).
       const bool biased = opt.coherence > 0 && k >= 1 && !passes[pi].two_level && !oriented;
       std::unique_ptr<CoherenceTable> coherence;
       if ((opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level &&
@@ -383,7 +385,9 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       MatchingPass mp;
       mp.reads = &N;
       if (biased) {
-        const double b = 1.0 + std::ldexp(opt.coherence, k - (K - 1));
+        const double e = opt.coherence_slope * (k - (K - 1));  // integer slopes: exact powers of two
+        const double b =
+            1.0 + (e == std::round(e) ? std::ldexp(opt.coherence, static_cast<int>(e)) : opt.coherence * std::exp2(e));
         mp.coherence_factor = b * b;
       }
       if (passes[pi].two_level)

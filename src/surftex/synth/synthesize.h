@@ -69,6 +69,11 @@ struct SynthesisOptions {
   /// best overall is closer by more than (1 + 2^(k - (K-1)) kappa)^2 in squared distance.
   /// Keeps elements whole (docs/method.md "Structure"); the search stays exact.
   double coherence = 0;
+  /// How kappa changes over the levels: level k uses kappa 2^(slope (k - (K-1))). 1 (the
+  /// default): halved per level towards the coarse ones (Hertzmann et al. 2001); 0: the same
+  /// at every level; -1: doubled per level towards the coarse ones, where the elements' layout
+  /// is decided. In [-2, 2].
+  double coherence_slope = 1.0;
   /// Called every `progress_every` faces and at the end of each level (from the calling thread).
   ProgressCallback progress;
   std::int64_t progress_every = 2048;
