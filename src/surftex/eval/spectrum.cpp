@@ -1,5 +1,6 @@
 #include "surftex/eval/spectrum.h"
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <numbers>
