@@ -85,6 +85,9 @@ void validate(const SynthJob& job) {
   check_range(job.synthesis.coherence, 0, kMaxCoherence, "--coherence must be in [0, 100] (0: off)");
   if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.obj, .glb, .ply, .surface.glb or .png)");
   if (job.texture_size != 0) check_texture_size(job.texture_size);
+  if (job.texture_jpeg != 0 && (job.texture_jpeg < 1 || job.texture_jpeg > 100))
+    throw InvalidArgument("--texture-jpeg " + std::to_string(job.texture_jpeg) +
+                          " is not a JPEG quality in [1, 100] (try 90; 0 keeps PNG)");
   for (const std::string& o : job.outputs) {
     const std::string e = output_kind(o);
     if (e != ".ply" && e != ".glb" && e != ".png" && e != ".obj" && e != ".surface.glb")
@@ -111,6 +114,8 @@ void validate(const SynthJob& job) {
     check_symmetry(d.symmetry);
     if (d.kind == DirectionKind::kAngle && !job.plane)
       throw InvalidArgument("--direction DEG applies to --plane N; on a mesh use x, y, z or a FILE of vectors");
+    if (d.vertex_count >= 0 && job.plane)
+      throw InvalidArgument("--direction FILE.ply holds one vector per vertex of an input mesh: use it with --mesh");
     const Method m = job.synthesis.method;
     if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement)
       throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) + ")");
@@ -148,6 +153,10 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     surface = std::move(md.mesh);
     surface_uvs = std::move(md.corner_uvs);
     for (const auto& w : mr.warnings) warn(*job.mesh + ": " + w);
+    // The input's vertices: as the file holds them, or as welded (an OBJ's corners come in
+    // split by their normals and UVs; welding joins them back).
+    if (job.synthesis.direction.vertex_count != mr.raw_vertices)
+      check_vertex_count(job.synthesis.direction, static_cast<std::int64_t>(surface.positions.size()));
   }
   // A mesh in absurd units (1e30 across, or 1e-30) is worked on scaled by 2^-unit, exactly, and
   // every output mapped back (mesh/units.h); ordinary meshes have unit == 0.
@@ -216,7 +225,11 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   stage("synthesis");
   t0 = std::chrono::steady_clock::now();
   const bool prepared = !A.searches.level.empty() || !A.searches.oriented.empty();
-  const SynthesisResult R = synthesize(ex, target, target_ops, job.synthesis, prepared ? &A.searches : nullptr);
+  // (the user's direction vectors sit in the mesh's own units: scaled as the mesh was)
+  SynthesisOptions so = job.synthesis;
+  for (DirectionVector& v : so.direction.vectors)
+    v.point = {std::ldexp(v.point.x, -unit), std::ldexp(v.point.y, -unit), std::ldexp(v.point.z, -unit)};
+  const SynthesisResult R = synthesize(ex, target, target_ops, so, prepared ? &A.searches : nullptr);
   st.seconds.synthesis = seconds_since(t0);
 
   st.levels = K;
@@ -237,7 +250,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   const TriMesh& fine = unit != 0 ? fine_in_units : target.finest().mesh;
   const FaceColours colours = to_face_colours(R.G.back());
   // The texture of the input mesh, baked once for every .obj / .glb output.
-  std::string texture_png;
+  std::string texture_png, texture_jpeg;  // (the JPEG for the GLB with --texture-jpeg)
   SynthStats::Texture tx;
   if (std::any_of(job.outputs.begin(), job.outputs.end(), [](const std::string& o) {
         const std::string k = output_kind(o);
@@ -287,6 +300,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     if (br.degenerate_uv_faces > 0)
       warn(std::to_string(br.degenerate_uv_faces) + " faces have a zero-area UV triangle and get no texels of their own");
     texture_png = encode_png(tex);
+    if (job.texture_jpeg != 0) texture_jpeg = encode_jpeg(tex, job.texture_jpeg);
     st.texture = tx;
   }
   // The input mesh as the textured outputs hold it: in its own units.
@@ -303,7 +317,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     } else if (e == ".surface.glb") {
       write_glb(out, fine, colours);
     } else if (e == ".glb") {
-      write_textured_glb(out, user_mesh, surface_uvs, texture_png);
+      write_textured_glb(out, user_mesh, surface_uvs, texture_jpeg.empty() ? texture_png : texture_jpeg);
     } else if (e == ".obj") {
       write_textured_obj(out, user_mesh, surface_uvs, texture_png);
       const std::filesystem::path p(out);
