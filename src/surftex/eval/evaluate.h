@@ -11,6 +11,7 @@
 
 #include "surftex/eval/elements.h"
 #include "surftex/eval/orientation.h"
+#include "surftex/eval/spectrum.h"
 #include "surftex/eval/result.h"
 #include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
@@ -66,6 +67,9 @@ struct EvalReport {
   /// Image results only (NaN for meshes): the element-size error (eval/elements.h).
   double element_size_error = kNaN;
   ElementReport elements;
+  /// Image results only (NaN for meshes): the spectrum error (eval/spectrum.h), log2 units.
+  double spectrum_error = kNaN;
+  SpectrumReport spectrum;
   /// Structure-tensor orientation of result and sample (eval/orientation.h): image results
   /// always, mesh results with EvalOptions::mesh_direction (in the field's frames).
   std::optional<OrientationReport> orientation;
