@@ -23,7 +23,7 @@ target_compile_definitions(surftex_fuzzlib PUBLIC SURFTEX_VERSION="${PROJECT_VER
 target_compile_options(surftex_fuzzlib PUBLIC -g -O1 -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,address)
 target_link_options(surftex_fuzzlib PUBLIC -fsanitize=address)
 # PkgConfig::STB before assimp: libdraco (an assimp dependency) exports its own stb_image build,
-# which the targets otherwise bound to instead of libstb, which the tool uses.
+# which the targets otherwise bound to instead of libstb (the library links in the same order).
 target_link_libraries(surftex_fuzzlib PUBLIC OpenMP::OpenMP_CXX Threads::Threads PkgConfig::STB assimp::assimp
   ZLIB::ZLIB TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json CGAL::CGAL)
 

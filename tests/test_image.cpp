@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <jpeglib.h>
 #include <stb/stb_image_write.h>
+#include <dlfcn.h>
 
 #include <algorithm>
 #include <cmath>
@@ -169,6 +170,17 @@ void expect_error_naming(Fn fn, const std::string& path) {
 
 // ---------------------------------------------------------------------------------------------
 // Loading
+
+extern "C" unsigned char* stbi_load_from_memory(const unsigned char*, int, int*, int*, int*, int);
+
+TEST(LoadImage, DecoderIsDebiansLibstb) {
+  // libdraco (an assimp dependency) exports its own, older stb_image build; the link order must
+  // bind stbi_* to libstb (CMakeLists.txt), the copy Debian keeps patched.
+  Dl_info info{};
+  ASSERT_NE(dladdr(reinterpret_cast<void*>(&stbi_load_from_memory), &info), 0);
+  ASSERT_NE(info.dli_fname, nullptr);
+  EXPECT_NE(std::string(info.dli_fname).find("libstb"), std::string::npos) << info.dli_fname;
+}
 
 TEST(LoadImage, EveryTextureMatchesLibpng) {
   const auto names = all_textures();
