@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "../tests/test_util.h"
+
 #include "surftex/eval/metrics.h"
 #include "surftex/eval/orientation.h"
 #include "surftex/exemplar/exemplar.h"
@@ -32,35 +34,6 @@ constexpr double kPi = 3.14159265358979323846;
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
-// An open cylinder about the y axis, radius 1: `around` x `rows` rows of near-equilateral
-// triangles (odd rows offset by half a step), counter-clockwise seen from outside.
-TriMesh cylinder(int around, double height) {
-  const double step = 2 * kPi / around;
-  const int rows = static_cast<int>(std::lround(height / (step * std::sqrt(3.0) / 2)));
-  TriMesh m;
-  for (int j = 0; j <= rows; ++j)
-    for (int i = 0; i < around; ++i) {
-      const double t = (i + 0.5 * (j & 1)) * step;
-      m.positions.push_back({std::cos(t), j * height / rows, std::sin(t)});
-    }
-  auto v = [&](int i, int j) { return static_cast<Index>(j * around + (i % around + around) % around); };
-  for (int j = 0; j < rows; ++j)
-    for (int i = 0; i < around; ++i) {
-      const int d = j & 1;  // upper row shifted by half a step when j is odd
-      // Lower i, lower i+1, upper (i + d); lower i+1, upper i+1+d, upper i+d.
-      std::array<Index, 3> a{v(i, j), v(i + d, j + 1), v(i + 1, j)}, b{v(i + 1, j), v(i + d, j + 1), v(i + 1 + d, j + 1)};
-      m.faces.push_back(a);
-      m.faces.push_back(b);
-    }
-  // Make them counter-clockwise seen from outside.
-  for (auto& f : m.faces) {
-    const Vec3 c = (m.positions[f[0]] + m.positions[f[1]] + m.positions[f[2]]) / 3.0;
-    const Vec3 n = cross(m.positions[f[1]] - m.positions[f[0]], m.positions[f[2]] - m.positions[f[0]]);
-    if (dot(n, Vec3{c.x, 0, c.z}) < 0) std::swap(f[1], f[2]);
-  }
-  return m;
 }
 
 // The cylinder's finest level unrolled as seen from outside: u = -angle * radius, v = height, one pixel per `px`
@@ -169,7 +142,7 @@ int main(int argc, char** argv) {
       const double height = 4.0;
       const int base_faces = static_cast<int>(cyl_faces >> (2 * (K - 1)));
       const int around = std::max(12, static_cast<int>(std::sqrt(base_faces * 2 * kPi / height * std::sqrt(3.0) / 4)));
-      const FaceHierarchy cyl = FaceHierarchy::from_base(cylinder(around, height), K, SubdivisionRule::kButterfly);
+      const FaceHierarchy cyl = FaceHierarchy::from_base(test::cylinder(around, height), K, SubdivisionRule::kButterfly);
       const double side = 2 * kPi / around / (1 << (K - 1));
       const double px = side * std::sqrt(3.0) / 2;  // one texel = one finest row, as in synthesis
       auto ri2 = run(cyl, iso);

@@ -369,32 +369,6 @@ TEST(DirectionInput, CliGivesOneLineErrorsAndWritesNothing) {
 // ---- meshes: curvature fields, per-vertex PLY vectors, the orientation measure on a mesh ----
 
 namespace {
-// An open cylinder about the y axis, radius 1, `around` x rows of near-equilateral triangles
-// (odd rows offset by half a step), counter-clockwise seen from outside (bench_direction's).
-TriMesh cylinder(int around, double height) {
-  const double step = 2 * kPi / around;
-  const int rows = static_cast<int>(std::lround(height / (step * std::sqrt(3.0) / 2)));
-  TriMesh m;
-  for (int j = 0; j <= rows; ++j)
-    for (int i = 0; i < around; ++i) {
-      const double t = (i + 0.5 * (j & 1)) * step;
-      m.positions.push_back({std::cos(t), j * height / rows, std::sin(t)});
-    }
-  auto v = [&](int i, int j) { return static_cast<Index>(j * around + (i % around + around) % around); };
-  for (int j = 0; j < rows; ++j)
-    for (int i = 0; i < around; ++i) {
-      const int d = j & 1;
-      m.faces.push_back({v(i, j), v(i + d, j + 1), v(i + 1, j)});
-      m.faces.push_back({v(i + 1, j), v(i + d, j + 1), v(i + 1 + d, j + 1)});
-    }
-  for (auto& f : m.faces) {
-    const Vec3 c = (m.positions[f[0]] + m.positions[f[1]] + m.positions[f[2]]) / 3.0;
-    const Vec3 n = cross(m.positions[f[1]] - m.positions[f[0]], m.positions[f[2]] - m.positions[f[0]]);
-    if (dot(n, Vec3{c.x, 0, c.z}) < 0) std::swap(f[1], f[2]);
-  }
-  return m;
-}
-
 DirectionSpec axis_spec(int axis, int symmetry) {
   DirectionSpec s;
   s.kind = DirectionKind::kAxis;
@@ -405,7 +379,7 @@ DirectionSpec axis_spec(int axis, int symmetry) {
 }  // namespace
 
 TEST(DirectionField, CurvatureFollowsACylindersAxis) {
-  const FaceHierarchy H = FaceHierarchy::from_base(cylinder(16, 3.0), 3, SubdivisionRule::kButterfly);
+  const FaceHierarchy H = FaceHierarchy::from_base(test::cylinder(16, 3.0), 3, SubdivisionRule::kButterfly);
   DirectionSpec s;
   s.kind = DirectionKind::kCurvature;
   s.symmetry = 2;
@@ -480,7 +454,7 @@ TEST(DirectionInput, CliRefusesAPlyOfAnotherVertexCount) {
 }
 
 TEST(Orientation, MeshMeasureReadsStripesInTheFieldsFrame) {
-  const FaceHierarchy H = FaceHierarchy::from_base(cylinder(24, 4.0), 3, SubdivisionRule::kButterfly);
+  const FaceHierarchy H = FaceHierarchy::from_base(test::cylinder(24, 4.0), 3, SubdivisionRule::kButterfly);
   const HierarchyLevel& L = H.finest();
   const DirectionField F = compute_direction_field(H, axis_spec(1, 2));  // u along the axis
   for (int along : {0, 1}) {
@@ -509,7 +483,7 @@ TEST(OrientedSynthesis, CylinderGrainRunsAlongTheAxis) {
   const Image sample = sample_of("wood_grain.png", K);
   ExemplarOptions eo;
   eo.levels = K;
-  const FaceHierarchy H = FaceHierarchy::from_base(cylinder(20, 3.0), K, SubdivisionRule::kButterfly);
+  const FaceHierarchy H = FaceHierarchy::from_base(test::cylinder(20, 3.0), K, SubdivisionRule::kButterfly);
   const PyramidOps ops(H);
   const DirectionField F = compute_direction_field(H, axis_spec(1, 2));
   SynthesisOptions o;

@@ -149,4 +149,31 @@ inline std::string write_uv_sphere_obj(const std::string& path, const UvSphere& 
   return path;
 }
 
+/// An open cylinder about the y axis, radius 1, height `height`: `around` x rows of
+/// near-equilateral triangles (odd rows offset by half a step), counter-clockwise seen from
+/// outside. Used by the direction tests and bench/bench_direction.cpp.
+inline TriMesh cylinder(int around, double height) {
+  const double step = 2 * std::numbers::pi / around;
+  const int rows = static_cast<int>(std::lround(height / (step * std::sqrt(3.0) / 2)));
+  TriMesh m;
+  for (int j = 0; j <= rows; ++j)
+    for (int i = 0; i < around; ++i) {
+      const double t = (i + 0.5 * (j & 1)) * step;
+      m.positions.push_back({std::cos(t), j * height / rows, std::sin(t)});
+    }
+  auto v = [&](int i, int j) { return static_cast<Index>(j * around + (i % around + around) % around); };
+  for (int j = 0; j < rows; ++j)
+    for (int i = 0; i < around; ++i) {
+      const int d = j & 1;
+      m.faces.push_back({v(i, j), v(i + d, j + 1), v(i + 1, j)});
+      m.faces.push_back({v(i + 1, j), v(i + d, j + 1), v(i + 1 + d, j + 1)});
+    }
+  for (auto& f : m.faces) {
+    const Vec3 c = (m.positions[f[0]] + m.positions[f[1]] + m.positions[f[2]]) / 3.0;
+    const Vec3 n = cross(m.positions[f[1]] - m.positions[f[0]], m.positions[f[2]] - m.positions[f[0]]);
+    if (dot(n, Vec3{c.x, 0, c.z}) < 0) std::swap(f[1], f[2]);
+  }
+  return m;
+}
+
 }  // namespace surftex::test

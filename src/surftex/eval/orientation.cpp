@@ -17,6 +17,19 @@ double wrap180(double a) {
 }
 }  // namespace
 
+namespace {
+// Coherence and angle of the stripes from a structure tensor [[xx, xy], [xy, yy]] of gradients:
+// the stripes run across the dominant gradient, hence the 90 degrees.
+StructureOrientation from_tensor(double xx, double xy, double yy) {
+  StructureOrientation o;
+  const double tr = xx + yy;
+  if (!(tr > 0)) return o;
+  o.coherence = std::sqrt((xx - yy) * (xx - yy) + 4 * xy * xy) / tr;
+  o.angle_deg = wrap180(0.5 * std::atan2(2 * xy, xx - yy) * kDeg + 90.0);
+  return o;
+}
+}  // namespace
+
 StructureOrientation structure_orientation(const Image& img) {
   if (img.width < 3 || img.height < 3) throw InvalidArgument("orientation needs an image of at least 3 x 3 pixels");
   // Grey image smoothed by a Gaussian of kDerivativeScale px (the tensor's derivative scale,
@@ -53,24 +66,8 @@ StructureOrientation structure_orientation(const Image& img) {
       const double gy = 0.5 * (grey(x, y - 1) - grey(x, y + 1));  // y up: counter-clockwise as seen
       xx += gx * gx, xy += gx * gy, yy += gy * gy;
     }
-  StructureOrientation o;
-  const double tr = xx + yy;
-  if (!(tr > 0)) return o;
-  o.coherence = std::sqrt((xx - yy) * (xx - yy) + 4 * xy * xy) / tr;
-  o.angle_deg = wrap180(0.5 * std::atan2(2 * xy, xx - yy) * kDeg + 90.0);
-  return o;
+  return from_tensor(xx, xy, yy);
 }
-
-namespace {
-StructureOrientation from_tensor(double xx, double xy, double yy) {
-  StructureOrientation o;
-  const double tr = xx + yy;
-  if (!(tr > 0)) return o;
-  o.coherence = std::sqrt((xx - yy) * (xx - yy) + 4 * xy * xy) / tr;
-  o.angle_deg = wrap180(0.5 * std::atan2(2 * xy, xx - yy) * kDeg + 90.0);
-  return o;
-}
-}  // namespace
 
 StructureOrientation mesh_structure_orientation(const HierarchyLevel& L, const FaceSignal& colours,
                                                 const std::vector<float>& field_angle) {
