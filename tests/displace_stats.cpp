@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
       const TriMesh base = remesh_to_base(input, ro);
       SurfaceReferenceOptions so;
       if (const char* v = std::getenv("SURFTEX_RAY_FACTOR")) so.max_ray_factor = std::atof(v);
+      if (const char* v = std::getenv("SURFTEX_RELAX")) so.relax_rounds = std::atoi(v);
       const SurfaceReference ref(input, so);
       RemeshReport rr;
       remesh_to_base(input, ro, &rr);
@@ -98,7 +99,7 @@ int main(int argc, char** argv) {
                          distance(fm.positions[t[0]], fm.positions[t[1]]), distance(fm.positions[t[1]], fm.positions[t[2]]), distance(fm.positions[t[2]], fm.positions[t[0]]));
           }
           for (std::size_t k = 0; k < reports.size(); ++k)
-            std::fprintf(stderr, "  level %zu: max move %.3f %%, %d closest\n", k + 1, 100 * reports[k].max_move / ref.diagonal(), reports[k].closest);
+            std::fprintf(stderr, "  level %zu: max move %.3f %%, %d closest, %d relaxed\n", k + 1, 100 * reports[k].max_move / ref.diagonal(), reports[k].closest, reports[k].relaxed);
         }
         DisplaceReport sum;
         for (const DisplaceReport& r : reports) {

@@ -252,6 +252,8 @@ SurfaceReference::SurfaceReference(const TriMesh& input, const SurfaceReferenceO
     throw InvalidArgument("SurfaceReference: crease_angle_deg must be in (0, 180)");
   if (!(opts.max_ray_factor > 0) || !std::isfinite(opts.max_ray_factor))
     throw InvalidArgument("SurfaceReference: max_ray_factor must be > 0");
+  if (opts.relax_rounds < 0 || opts.relax_rounds > 100)
+    throw InvalidArgument("SurfaceReference: relax_rounds must be in [0, 100]");
   if (input.num_faces() == 0) throw InvalidArgument("SurfaceReference: the input mesh has no faces");
   for (const auto& f : input.faces)
     for (Index v : f)
@@ -333,6 +335,178 @@ std::vector<char> SurfaceReference::crease_halfedges(const TriMesh& mesh, const 
   return flag;
 }
 
+namespace displace_detail {
+
+// Smallest interior angle of triangle (a, b, c), degrees.
+double tri_min_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
+  return std::min({corner_angle_deg(a, b, c), corner_angle_deg(b, c, a), corner_angle_deg(c, a, b)});
+}
+
+}  // namespace displace_detail
+
+// Tangential relaxation on the input surface (the Lloyd step of Alliez et al. 2003 that the
+// remesher's smoothing uses, docs/remeshing.md step 3): each movable new vertex of `fine`
+// (indices nvc + i with movable[i]) goes to the area-weighted mean of its faces' centroids,
+// moved in the tangent plane (the area-weighted normal of its faces), and then onto the input
+// (closest point). Displacing the new vertices along the domain normals by different amounts
+// bunches them where the input curves away from a coarse domain (ear tips, a funnel, next to
+// a rim), and there triangles become slivers; the relaxation spreads them out again without
+// leaving the input. A move is kept only when it turns no face of the vertex against the input
+// normal at its new place (no more such faces than before) and does not lower the smallest
+// angle of its faces (or leaves it at 30 degrees or more).
+// Each round computes every vertex's target from the same positions (in parallel, one closest
+// point query each) and then accepts or refuses the moves in index order against the positions
+// as they are by then, so the result does not depend on the number of threads. Old vertices,
+// boundary and crease vertices stay where they are. Returns the number of accepted moves.
+Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index nvc, const std::vector<char>& movable,
+                                           const std::vector<Vec3>& domain_normal, int rounds) {
+  const Index nvf = fine.num_vertices(), nff = fine.num_faces();
+  const Index nnew = nvf - nvc;
+  // Faces around each new vertex (CSR, in face order).
+  std::vector<Index> start(static_cast<std::size_t>(nnew) + 1, 0), ring;
+  for (const auto& t : fine.faces)
+    for (Index v : t)
+      if (v >= nvc) ++start[static_cast<std::size_t>(v - nvc) + 1];
+  for (Index i = 0; i < nnew; ++i) start[static_cast<std::size_t>(i) + 1] += start[static_cast<std::size_t>(i)];
+  ring.resize(static_cast<std::size_t>(start.back()));
+  {
+    std::vector<Index> fill(start.begin(), start.end() - 1);
+    for (Index f = 0; f < nff; ++f)
+      for (Index v : fine.faces[f])
+        if (v >= nvc) ring[static_cast<std::size_t>(fill[static_cast<std::size_t>(v - nvc)]++)] = f;
+  }
+  constexpr double kGoodAngle = 30, kSliver = 10;
+  // Candidates per vertex, tried in order: the Lloyd target on the input, half of that step,
+  // the mean of the ring's vertices on the input, and, for a vertex of a sliver only, the
+  // Lloyd target and the ring's mean themselves, off the input (inside the ring's hull, so no
+  // farther from the input than the ring's faces already are): where the input bends sharply across the ring (a hole's lip) or the ring spans
+  // a gap, the closest point of every target can be on the sliver's line again.
+  constexpr int kDirs = 8, kCand = 5 + kDirs;
+  std::vector<Vec3> cand(static_cast<std::size_t>(kCand * nnew)), cand_n(static_cast<std::size_t>(kCand * nnew));
+  std::vector<char> cand_ok(static_cast<std::size_t>(kCand * nnew));
+  Index accepted = 0;
+  auto ring_min_angle = [&](std::size_t s) {
+    double m = 180;
+    for (Index r = start[s]; r < start[s + 1]; ++r) {
+      const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+      m = std::min(m, tri_min_angle_deg(fine.positions[t[0]], fine.positions[t[1]], fine.positions[t[2]]));
+    }
+    return m;
+  };
+  // After `rounds` rounds over all movable vertices, up to kSliverRounds more over the vertices
+  // of faces still below kSliver (few; there the steps shrink as the sliver opens up).
+  constexpr int kSliverRounds = 24;
+  for (int round = 0; round < rounds + kSliverRounds; ++round) {
+    const bool slivers_only = round >= rounds;
+    #pragma omp parallel for schedule(dynamic, 256)
+    for (Index i = 0; i < nnew; ++i) {
+      const std::size_t s = static_cast<std::size_t>(i);
+      for (int k = 0; k < kCand; ++k) cand_ok[kCand * s + k] = 0;
+      if (!movable[s]) continue;
+      if (slivers_only && !(ring_min_angle(s) < kSliver)) continue;
+      const Vec3 p = fine.positions[nvc + i];
+      Vec3 c, n, u;
+      double area = 0, edge = 0;
+      int corners = 0;
+      for (Index r = start[s]; r < start[s + 1]; ++r) {
+        const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+        const Vec3 &a = fine.positions[t[0]], &b = fine.positions[t[1]], &d = fine.positions[t[2]];
+        const Vec3 x = cross(b - a, d - a);
+        const double w = 0.5 * norm(x);
+        c += w * ((a + b + d) / 3.0);
+        n += x;
+        area += w;
+        for (Index v : t)
+          if (v != nvc + i) edge += distance(fine.positions[v], p), u += fine.positions[v], ++corners;
+      }
+      if (!(area > 0) || corners == 0 || !(norm(n) > 0)) continue;
+      c = c / area;
+      u = u / corners;
+      edge /= corners;
+      n = normalized(n);
+      auto tangent = [&](const Vec3& x) { const Vec3 d = x - p; return p + (d - dot(d, n) * n); };
+      const Vec3 targets[3] = {tangent(c), tangent(0.5 * (p + c)), tangent(u)};
+      for (int k = 0; k < 3; ++k) {
+        Vec3 nq;
+        const Vec3 q = I.closest(targets[k], &nq);
+        // A closest point far from the tangent-plane target is on another sheet.
+        if (distance(q, targets[k]) > 0.5 * edge) continue;
+        cand[kCand * s + k] = q;
+        cand_n[kCand * s + k] = nq;
+        cand_ok[kCand * s + k] = 1;
+      }
+      if (ring_min_angle(s) < kSliver) {
+        // A pattern search in the tangent plane: 8 directions at a quarter of the mean edge.
+        const Vec3 e1 = normalized(std::abs(n.x) < 0.9 ? cross(n, Vec3{1, 0, 0}) : cross(n, Vec3{0, 1, 0}));
+        const Vec3 e2 = cross(n, e1);
+        for (int k = 0; k < kDirs; ++k) {
+          const double a = 2 * kPiValue * k / kDirs;
+          const Vec3 x = p + (0.25 * edge) * (std::cos(a) * e1 + std::sin(a) * e2);
+          Vec3 nq;
+          const Vec3 q = I.closest(x, &nq);
+          if (distance(q, x) > 0.5 * edge) continue;
+          cand[kCand * s + 5 + k] = q;
+          cand_n[kCand * s + 5 + k] = nq;
+          cand_ok[kCand * s + 5 + k] = 1;
+        }
+        const Vec3 off[2] = {c, u};
+        for (int k = 0; k < 2; ++k) {
+          Vec3 nq;
+          I.closest(off[k], &nq);
+          cand[kCand * s + 3 + k] = off[k];
+          cand_n[kCand * s + 3 + k] = nq;
+          cand_ok[kCand * s + 3 + k] = 1;
+        }
+      }
+    }
+    Index moved = 0;
+    for (Index i = 0; i < nnew; ++i) {
+      const std::size_t s = static_cast<std::size_t>(i);
+      const Index v = nvc + i;
+      const Vec3 p = fine.positions[v];
+      // Around a sliver the candidate that gives the largest smallest angle wins; elsewhere the
+      // first acceptable one (the Lloyd step when it is).
+      const bool sliver = cand_ok[kCand * s + 5] || cand_ok[kCand * s + 3] || cand_ok[kCand * s + 4];
+      int best = -1;
+      double best_after = 0;
+      for (int k = 0; k < kCand; ++k) {
+        if (!cand_ok[kCand * s + k]) continue;
+        const Vec3 q = cand[kCand * s + k], nq = cand_n[kCand * s + k];
+        if (p == q) continue;
+        double before = 180, after = 180;
+        int against_before = 0, against_after = 0;
+        for (Index r = start[s]; r < start[s + 1]; ++r) {
+          const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+          Vec3 x[3], y[3];
+          for (int j = 0; j < 3; ++j) x[j] = y[j] = fine.positions[t[j]];
+          for (int j = 0; j < 3; ++j)
+            if (t[j] == v) y[j] = q;
+          before = std::min(before, tri_min_angle_deg(x[0], x[1], x[2]));
+          after = std::min(after, tri_min_angle_deg(y[0], y[1], y[2]));
+          // Folded as the displacement's guard judges it: against the domain and the input.
+          const Vec3 n_dom = domain_normal[static_cast<std::size_t>(ring[static_cast<std::size_t>(r)])];
+          const Vec3 nx = cross(x[1] - x[0], x[2] - x[0]), ny = cross(y[1] - y[0], y[2] - y[0]);
+          against_before += !(dot(nx, n_dom) > 0) && !(dot(nx, nq) > 0);
+          against_after += !(dot(ny, n_dom) > 0) && !(dot(ny, nq) > 0);
+        }
+        if (against_after > against_before) continue;
+        if (after < before && after < kGoodAngle) continue;
+        if (k >= 3 && !(after > before)) continue;
+        if (best < 0 || after > best_after) best = k, best_after = after;
+        if (!sliver) break;
+      }
+      if (best >= 0) {
+        fine.positions[v] = cand[kCand * s + best];
+        ++moved;
+      }
+    }
+    accepted += moved;
+    if (moved == 0 && round >= rounds - 1) break;
+    if (moved == 0) round = rounds - 1;  // (the next round is the first sliver round)
+  }
+  return accepted;
+}
+
 std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connectivity& coarse_conn,
                                              const std::vector<char>& coarse_crease, TriMesh& fine,
                                              DisplaceReport* report) const {
@@ -405,6 +579,10 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
     }
     moved[s] = q;
   }
+  // Unit normals of the fine faces at their domain (undisplaced) positions.
+  std::vector<Vec3> n0(static_cast<std::size_t>(fine.num_faces()));
+  #pragma omp parallel for schedule(static)
+  for (Index f = 0; f < fine.num_faces(); ++f) n0[static_cast<std::size_t>(f)] = face_normal(fine, f);
   // No folds: a fine face that turned over against the domain (its normal and the undisplaced
   // face's have a negative dot product) and points against the input too (against the normal of
   // the input face nearest its centroid), or degenerates, gets its new vertices back at their
@@ -415,9 +593,6 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
   {
     const Index nff = fine.num_faces();
     auto at = [&](Index v) { return v < nvc ? fine.positions[v] : moved[static_cast<std::size_t>(v - nvc)]; };
-    std::vector<Vec3> n0(static_cast<std::size_t>(nff));
-    #pragma omp parallel for schedule(static)
-    for (Index f = 0; f < nff; ++f) n0[static_cast<std::size_t>(f)] = face_normal(fine, f);
     std::vector<char> bad(static_cast<std::size_t>(nff), 0), revert(static_cast<std::size_t>(nnew), 0);
     for (int round = 0; round < 4; ++round) {
       #pragma omp parallel for schedule(static)
@@ -461,6 +636,15 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
       case kCrease: ++rep.crease; break;
       default: ++rep.kept; break;
     }
+  }
+  // Tangential relaxation of the interior new vertices on the input (the slivers, below).
+  if (I.opts.relax_rounds > 0) {
+    std::vector<char> movable(static_cast<std::size_t>(nnew));
+    for (Index i = 0; i < nnew; ++i) {
+      const char k = kind[static_cast<std::size_t>(i)];
+      movable[static_cast<std::size_t>(i)] = k == kRay || k == kClosest || k == kKept;
+    }
+    rep.relaxed = relax_new_vertices(I, fine, nvc, movable, n0, I.opts.relax_rounds);
   }
   if (report) *report = rep;
   // The fine crease halfedges: the two halves of each coarse crease edge (corner child i runs

@@ -31,6 +31,9 @@ struct SurfaceReferenceOptions {
   /// A ray hit farther from the domain point than this multiple of the edge's length (the
   /// coarse edge the new vertex splits) is a far sheet: the closest point is taken instead.
   double max_ray_factor = 2.0;
+  /// Rounds of tangential relaxation of the interior new vertices on the input after each
+  /// displacement step (SurfaceReference::displace); 0: none.
+  int relax_rounds = 4;
 };
 
 /// Two-sided distance between two surfaces as % of the bounding-box diagonal of `input`:
@@ -59,7 +62,8 @@ struct DisplaceReport {
   Index boundary = 0;      ///< on a boundary edge: halfway along the input's boundary curve between its ends
   Index crease = 0;        ///< on a crease edge: the closest point of the input's crease polylines
   Index kept = 0;          ///< left at the domain point: the closest point was far, or the move folded a face
-  double max_move = 0;     ///< largest distance from the butterfly point (mesh units)
+  Index relaxed = 0;       ///< accepted relaxation moves (all rounds)
+  double max_move = 0;     ///< largest distance from the butterfly point (mesh units), before the relaxation
 };
 
 /// The input surface, held for displacement and distance queries (CGAL AABB trees of its
@@ -107,6 +111,8 @@ class SurfaceReference {
  private:
   friend Fidelity measure_fidelity(const SurfaceReference&, const TriMesh&, const FidelityOptions&);
   struct Impl;
+  static Index relax_new_vertices(const Impl& I, TriMesh& fine, Index nvc, const std::vector<char>& movable,
+                                  const std::vector<Vec3>& domain_normal, int rounds);
   std::unique_ptr<Impl> impl_;
 };
 
