@@ -218,6 +218,13 @@ struct SurfaceReference::Impl {
 
   Impl(const TriMesh& m, const SurfaceReferenceOptions& o) : mesh(m), opts(o), diagonal(bbox_diagonal(m)), faces(m) {}
 
+  // The same, searched from `hint`, a point of the input no farther from p than its closest
+  // point may be (CGAL starts the traversal from it instead of the kd-tree's nearest sample).
+  Vec3 closest_from(const Vec3& p, const Vec3& hint, Vec3* n) const {
+    const auto hit = faces.tree->closest_point_and_primitive(p3(p), std::make_pair(p3(hint), faces.tris.cbegin()));
+    if (n) *n = faces.normal[static_cast<std::size_t>(faces.index(hit.second))];
+    return v3(hit.first);
+  }
   Vec3 closest(const Vec3& p, Vec3* n) const {
     const auto hit = faces.tree->closest_point_and_primitive(p3(p));
     if (n) *n = faces.normal[static_cast<std::size_t>(faces.index(hit.second))];
@@ -337,9 +344,12 @@ std::vector<char> SurfaceReference::crease_halfedges(const TriMesh& mesh, const 
 
 namespace displace_detail {
 
-// Smallest interior angle of triangle (a, b, c), degrees.
+// Smallest interior angle of triangle (a, b, c), degrees: the one opposite the shortest side.
 double tri_min_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
-  return std::min({corner_angle_deg(a, b, c), corner_angle_deg(b, c, a), corner_angle_deg(c, a, b)});
+  const double ab = dot(b - a, b - a), bc = dot(c - b, c - b), ca = dot(a - c, a - c);
+  if (bc <= ab && bc <= ca) return corner_angle_deg(a, b, c);
+  if (ca <= ab) return corner_angle_deg(b, c, a);
+  return corner_angle_deg(c, a, b);
 }
 
 }  // namespace displace_detail
@@ -376,15 +386,14 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
         if (v >= nvc) ring[static_cast<std::size_t>(fill[static_cast<std::size_t>(v - nvc)]++)] = f;
   }
   constexpr double kGoodAngle = 30, kSliver = 10;
-  // Candidates per vertex, tried in order: the Lloyd target on the input, half of that step,
-  // the mean of the ring's vertices on the input, and, for a vertex of a sliver only, the
-  // Lloyd target and the ring's mean themselves, off the input (inside the ring's hull, so no
-  // farther from the input than the ring's faces already are): where the input bends sharply across the ring (a hole's lip) or the ring spans
-  // a gap, the closest point of every target can be on the sliver's line again.
-  constexpr int kDirs = 8, kCand = 5 + kDirs;
-  std::vector<Vec3> cand(static_cast<std::size_t>(kCand * nnew)), cand_n(static_cast<std::size_t>(kCand * nnew));
-  std::vector<char> cand_ok(static_cast<std::size_t>(kCand * nnew));
-  Index accepted = 0;
+  // Candidates, tried in order: the Lloyd target on the input; for a vertex of a face below
+  // kSliver also half of that step, the mean of the ring's vertices on the input, the Lloyd
+  // target and the ring's mean themselves, off the input (inside the ring's hull, so no farther
+  // from the input than the ring's faces already are: where the input bends sharply across the
+  // ring, a hole's lip, or the ring spans a gap, the closest point of every target can be on
+  // the sliver's line again), and a pattern search: 8 directions in the tangent plane at a
+  // quarter of the ring's mean edge, on the input.
+  constexpr int kDirs = 8, kExtra = 4 + kDirs;
   auto ring_min_angle = [&](std::size_t s) {
     double m = 180;
     for (Index r = start[s]; r < start[s + 1]; ++r) {
@@ -393,94 +402,139 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
     }
     return m;
   };
+  struct Frame {
+    Vec3 c, u, n;  // Lloyd target, ring mean, ring normal
+    double edge = 0;
+    bool ok = false;
+  };
+  auto frame = [&](std::size_t s) {
+    Frame F;
+    const Vec3 p = fine.positions[nvc + static_cast<Index>(s)];
+    double area = 0;
+    int corners = 0;
+    for (Index r = start[s]; r < start[s + 1]; ++r) {
+      const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+      const Vec3 &a = fine.positions[t[0]], &b = fine.positions[t[1]], &d = fine.positions[t[2]];
+      const Vec3 x = cross(b - a, d - a);
+      const double w = 0.5 * norm(x);
+      F.c += w * ((a + b + d) / 3.0);
+      F.n += x;
+      area += w;
+      for (Index v : t)
+        if (v != nvc + static_cast<Index>(s)) F.edge += distance(fine.positions[v], p), F.u += fine.positions[v], ++corners;
+    }
+    if (!(area > 0) || corners == 0 || !(norm(F.n) > 0)) return F;
+    F.c = F.c / area;
+    F.u = F.u / corners;
+    F.edge /= corners;
+    F.n = normalized(F.n);
+    F.ok = true;
+    return F;
+  };
+  // The input point nearest x, when it is within `tol` of x.
+  auto onto = [&](const Vec3& x, double tol, Vec3& q, Vec3& nq) {
+    q = I.closest(x, &nq);
+    return distance(q, x) <= tol;
+  };
+  (void)onto;
+  auto onto_from = [&](const Vec3& x, const Vec3& hint, double tol, Vec3& q, Vec3& nq) {
+    q = I.closest_from(x, hint, &nq);
+    return distance(q, x) <= tol;
+  };
+  std::vector<Vec3> cand0(static_cast<std::size_t>(nnew)), cand0_n(static_cast<std::size_t>(nnew));
+  std::vector<char> cand0_ok(static_cast<std::size_t>(nnew), 0), sliver(static_cast<std::size_t>(nnew), 0);
+  std::vector<Index> slot(static_cast<std::size_t>(nnew), kNone), list, slivers;
+  std::vector<Vec3> extra, extra_n;
+  std::vector<char> extra_ok;
+  Index accepted = 0;
   // After `rounds` rounds over all movable vertices, up to kSliverRounds more over the vertices
-  // of faces still below kSliver (few; there the steps shrink as the sliver opens up).
+  // of faces still below kSliver (few; moves never make new ones, and there the steps shrink
+  // as the sliver opens up).
   constexpr int kSliverRounds = 24;
   for (int round = 0; round < rounds + kSliverRounds; ++round) {
     const bool slivers_only = round >= rounds;
+    if (round == rounds)
+      for (Index i = 0; i < nnew; ++i)
+        if (movable[static_cast<std::size_t>(i)] && ring_min_angle(static_cast<std::size_t>(i)) < kSliver) slivers.push_back(i);
+    const Index todo = slivers_only ? static_cast<Index>(slivers.size()) : nnew;
+    auto vertex = [&](Index j) { return slivers_only ? slivers[static_cast<std::size_t>(j)] : j; };
+    // Pass 1: the Lloyd candidate of every vertex, and which vertices are at a sliver.
     #pragma omp parallel for schedule(dynamic, 256)
-    for (Index i = 0; i < nnew; ++i) {
-      const std::size_t s = static_cast<std::size_t>(i);
-      for (int k = 0; k < kCand; ++k) cand_ok[kCand * s + k] = 0;
+    for (Index j = 0; j < todo; ++j) {
+      const std::size_t s = static_cast<std::size_t>(vertex(j));
+      cand0_ok[s] = sliver[s] = 0;
       if (!movable[s]) continue;
-      if (slivers_only && !(ring_min_angle(s) < kSliver)) continue;
-      const Vec3 p = fine.positions[nvc + i];
-      Vec3 c, n, u;
-      double area = 0, edge = 0;
-      int corners = 0;
-      for (Index r = start[s]; r < start[s + 1]; ++r) {
-        const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
-        const Vec3 &a = fine.positions[t[0]], &b = fine.positions[t[1]], &d = fine.positions[t[2]];
-        const Vec3 x = cross(b - a, d - a);
-        const double w = 0.5 * norm(x);
-        c += w * ((a + b + d) / 3.0);
-        n += x;
-        area += w;
-        for (Index v : t)
-          if (v != nvc + i) edge += distance(fine.positions[v], p), u += fine.positions[v], ++corners;
+      sliver[s] = ring_min_angle(s) < kSliver;
+      if (slivers_only && !sliver[s]) continue;
+      const Frame F = frame(s);
+      if (!F.ok) {
+        sliver[s] = 0;
+        continue;
       }
-      if (!(area > 0) || corners == 0 || !(norm(n) > 0)) continue;
-      c = c / area;
-      u = u / corners;
-      edge /= corners;
-      n = normalized(n);
-      auto tangent = [&](const Vec3& x) { const Vec3 d = x - p; return p + (d - dot(d, n) * n); };
-      const Vec3 targets[3] = {tangent(c), tangent(0.5 * (p + c)), tangent(u)};
-      for (int k = 0; k < 3; ++k) {
-        Vec3 nq;
-        const Vec3 q = I.closest(targets[k], &nq);
-        // A closest point far from the tangent-plane target is on another sheet.
-        if (distance(q, targets[k]) > 0.5 * edge) continue;
-        cand[kCand * s + k] = q;
-        cand_n[kCand * s + k] = nq;
-        cand_ok[kCand * s + k] = 1;
+      const Vec3 p = fine.positions[nvc + static_cast<Index>(s)];
+      const Vec3 d = F.c - p, t = p + (d - dot(d, F.n) * F.n);
+      // A closest point far from the tangent-plane target is on another sheet.
+      cand0_ok[s] = onto_from(t, p, 0.5 * F.edge, cand0[s], cand0_n[s]);
+    }
+    // Pass 2: the other candidates of the sliver vertices.
+    list.clear();
+    for (Index j = 0; j < todo; ++j)
+      if (sliver[static_cast<std::size_t>(vertex(j))]) {
+        slot[static_cast<std::size_t>(vertex(j))] = static_cast<Index>(list.size());
+        list.push_back(vertex(j));
       }
-      if (ring_min_angle(s) < kSliver) {
-        // A pattern search in the tangent plane: 8 directions at a quarter of the mean edge.
-        const Vec3 e1 = normalized(std::abs(n.x) < 0.9 ? cross(n, Vec3{1, 0, 0}) : cross(n, Vec3{0, 1, 0}));
-        const Vec3 e2 = cross(n, e1);
-        for (int k = 0; k < kDirs; ++k) {
-          const double a = 2 * kPiValue * k / kDirs;
-          const Vec3 x = p + (0.25 * edge) * (std::cos(a) * e1 + std::sin(a) * e2);
-          Vec3 nq;
-          const Vec3 q = I.closest(x, &nq);
-          if (distance(q, x) > 0.5 * edge) continue;
-          cand[kCand * s + 5 + k] = q;
-          cand_n[kCand * s + 5 + k] = nq;
-          cand_ok[kCand * s + 5 + k] = 1;
-        }
-        const Vec3 off[2] = {c, u};
-        for (int k = 0; k < 2; ++k) {
-          Vec3 nq;
-          I.closest(off[k], &nq);
-          cand[kCand * s + 3 + k] = off[k];
-          cand_n[kCand * s + 3 + k] = nq;
-          cand_ok[kCand * s + 3 + k] = 1;
-        }
+    extra.assign(kExtra * list.size(), Vec3{});
+    extra_n.assign(kExtra * list.size(), Vec3{});
+    extra_ok.assign(kExtra * list.size(), 0);
+    #pragma omp parallel for schedule(dynamic, 16)
+    for (Index l = 0; l < static_cast<Index>(list.size()); ++l) {
+      const std::size_t s = static_cast<std::size_t>(list[static_cast<std::size_t>(l)]);
+      const std::size_t o = static_cast<std::size_t>(kExtra * l);
+      const Frame F = frame(s);
+      const Vec3 p = fine.positions[nvc + static_cast<Index>(s)];
+      auto tangent = [&](const Vec3& x) { const Vec3 d = x - p; return p + (d - dot(d, F.n) * F.n); };
+      extra_ok[o] = onto(tangent(0.5 * (p + F.c)), 0.5 * F.edge, extra[o], extra_n[o]);
+      extra_ok[o + 1] = onto(tangent(F.u), 0.5 * F.edge, extra[o + 1], extra_n[o + 1]);
+      Vec3 q;
+      onto(F.c, 0, q, extra_n[o + 2]);
+      extra[o + 2] = F.c;
+      extra_ok[o + 2] = 1;
+      onto(F.u, 0, q, extra_n[o + 3]);
+      extra[o + 3] = F.u;
+      extra_ok[o + 3] = 1;
+      const Vec3 e1 = normalized(std::abs(F.n.x) < 0.9 ? cross(F.n, Vec3{1, 0, 0}) : cross(F.n, Vec3{0, 1, 0}));
+      const Vec3 e2 = cross(F.n, e1);
+      for (int k = 0; k < kDirs; ++k) {
+        const double a = 2 * kPiValue * k / kDirs;
+        const Vec3 x = p + (0.25 * F.edge) * (std::cos(a) * e1 + std::sin(a) * e2);
+        extra_ok[o + 4 + k] = onto(x, 0.5 * F.edge, extra[o + 4 + k], extra_n[o + 4 + k]);
       }
     }
+    // Acceptance, in index order against the positions as they are by then. Around a sliver
+    // the candidate that gives the largest smallest angle wins; elsewhere the Lloyd step, when
+    // it is acceptable.
     Index moved = 0;
-    for (Index i = 0; i < nnew; ++i) {
-      const std::size_t s = static_cast<std::size_t>(i);
-      const Index v = nvc + i;
+    for (Index j = 0; j < todo; ++j) {
+      const std::size_t s = static_cast<std::size_t>(vertex(j));
+      const Index v = nvc + static_cast<Index>(s);
       const Vec3 p = fine.positions[v];
-      // Around a sliver the candidate that gives the largest smallest angle wins; elsewhere the
-      // first acceptable one (the Lloyd step when it is).
-      const bool sliver = cand_ok[kCand * s + 5] || cand_ok[kCand * s + 3] || cand_ok[kCand * s + 4];
+      const int n_cand = sliver[s] ? 1 + kExtra : 1;
       int best = -1;
       double best_after = 0;
-      for (int k = 0; k < kCand; ++k) {
-        if (!cand_ok[kCand * s + k]) continue;
-        const Vec3 q = cand[kCand * s + k], nq = cand_n[kCand * s + k];
+      Vec3 best_q;
+      for (int k = 0; k < n_cand; ++k) {
+        const std::size_t o = k == 0 ? 0 : static_cast<std::size_t>(kExtra * slot[s] + k - 1);
+        if (!(k == 0 ? cand0_ok[s] : extra_ok[o])) continue;
+        const Vec3 q = k == 0 ? cand0[s] : extra[o], nq = k == 0 ? cand0_n[s] : extra_n[o];
         if (p == q) continue;
         double before = 180, after = 180;
         int against_before = 0, against_after = 0;
         for (Index r = start[s]; r < start[s + 1]; ++r) {
           const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
           Vec3 x[3], y[3];
-          for (int j = 0; j < 3; ++j) x[j] = y[j] = fine.positions[t[j]];
-          for (int j = 0; j < 3; ++j)
-            if (t[j] == v) y[j] = q;
+          for (int i = 0; i < 3; ++i) x[i] = y[i] = fine.positions[t[i]];
+          for (int i = 0; i < 3; ++i)
+            if (t[i] == v) y[i] = q;
           before = std::min(before, tri_min_angle_deg(x[0], x[1], x[2]));
           after = std::min(after, tri_min_angle_deg(y[0], y[1], y[2]));
           // Folded as the displacement's guard judges it: against the domain and the input.
@@ -491,12 +545,12 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
         }
         if (against_after > against_before) continue;
         if (after < before && after < kGoodAngle) continue;
-        if (k >= 3 && !(after > before)) continue;
-        if (best < 0 || after > best_after) best = k, best_after = after;
-        if (!sliver) break;
+        if (k >= 3 && k <= 4 && !(after > before)) continue;  // (off the input: only to open a sliver)
+        if (best < 0 || after > best_after) best = k, best_after = after, best_q = q;
+        if (!sliver[s]) break;
       }
       if (best >= 0) {
-        fine.positions[v] = cand[kCand * s + best];
+        fine.positions[v] = best_q;
         ++moved;
       }
     }

@@ -33,7 +33,7 @@ struct SurfaceReferenceOptions {
   double max_ray_factor = 2.0;
   /// Rounds of tangential relaxation of the interior new vertices on the input after each
   /// displacement step (SurfaceReference::displace); 0: none.
-  int relax_rounds = 4;
+  int relax_rounds = 2;
 };
 
 /// Two-sided distance between two surfaces as % of the bounding-box diagonal of `input`:
