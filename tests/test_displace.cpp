@@ -115,7 +115,7 @@ double value_range(const FaceSignal& s) {
 // The ears of the bunny are thin and their tips stick out of a coarse base: without the
 // displacement the finest level cuts them off (sampled max distance ~6.9 % of the diagonal at
 // 50k faces, K = 4); with it every level is on the input, and what is left is the tips between
-// samples of a 736-face base (~1.9 %).
+// samples of a 736-face base (~2.3 %).
 TEST(Displace, BunnyEarsFollowTheInput) {
   const TriMesh input = load("bunny");
   const SurfaceReference ref(input);
@@ -225,6 +225,32 @@ TEST(Displace, FewFlippedFacesOnSharedMeshes) {
 }
 
 // Same bytes on 1 and 2 threads: the displaced positions, and the fidelity figures.
+// No slivers: the tangential relaxation of each level's new vertices on the input keeps the
+// finest level's smallest angle at 5 degrees or more on every shared mesh (without it, 0.0 on
+// mech_holes and teapot_unclean: interior vertices displaced onto a rim line or next to another
+// vertex), and every vertex that was on the input stays there.
+TEST(Displace, NoSliversOnSharedMeshes) {
+  for (const char* name : {"bunny", "elephant", "torus_knot", "mech_holes", "sphere", "teapot_unclean"}) {
+    const TriMesh input = load(name);
+    const SurfaceReference ref(input);
+    const Built b = build(input, ref, 20000, 3);
+    const SurfaceFit fit = measure_surface_fit(ref, b.displaced.finest().mesh, FidelityOptions{20000, 1});
+    EXPECT_GE(fit.min_angle_deg, 5.0) << name;
+    Index relaxed = 0;
+    for (const DisplaceReport& r : b.reports) relaxed += r.relaxed;
+    EXPECT_GT(relaxed, 0) << name;
+    // teapot_unclean (overlapping sheets, open spout) is the exception: 2.5 % there.
+    if (std::strcmp(name, "teapot_unclean") != 0) EXPECT_LE(fit.flipped_faces, fit.faces / 100) << name;
+  }
+  // Without the relaxation mech_holes has a degenerate face.
+  const TriMesh input = load("mech_holes");
+  SurfaceReferenceOptions so;
+  so.relax_rounds = 0;
+  const SurfaceReference ref(input, so);
+  const Built b = build(input, ref, 20000, 3);
+  EXPECT_LT(measure_surface_fit(ref, b.displaced.finest().mesh, FidelityOptions{1000, 1}).min_angle_deg, 5.0);
+}
+
 TEST(Displace, SameBytesOnOneAndTwoThreads) {
   const TriMesh input = load("elephant");
   const SurfaceReference ref(input);

@@ -388,12 +388,13 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
   constexpr double kGoodAngle = 30, kSliver = 10;
   // Candidates, tried in order: the Lloyd target on the input; for a vertex of a face below
   // kSliver also half of that step, the mean of the ring's vertices on the input, the Lloyd
-  // target and the ring's mean themselves, off the input (inside the ring's hull, so no farther
-  // from the input than the ring's faces already are: where the input bends sharply across the
-  // ring, a hole's lip, or the ring spans a gap, the closest point of every target can be on
-  // the sliver's line again), and a pattern search: 8 directions in the tangent plane at a
-  // quarter of the ring's mean edge, on the input.
+  // target and the ring's mean themselves, off the input (where the input bends sharply across
+  // the ring, a hole's lip, the closest point of every target can be on the sliver's line
+  // again), and a pattern search: 8 directions in the tangent plane at a
+  // quarter of the ring's mean edge, on the input. No move is longer than the ring's mean edge
+  // (a longer one has jumped to another sheet).
   constexpr int kDirs = 8, kExtra = 4 + kDirs;
+  constexpr double kHuge = std::numeric_limits<double>::infinity();
   auto ring_min_angle = [&](std::size_t s) {
     double m = 180;
     for (Index r = start[s]; r < start[s + 1]; ++r) {
@@ -436,12 +437,12 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
     q = I.closest(x, &nq);
     return distance(q, x) <= tol;
   };
-  (void)onto;
   auto onto_from = [&](const Vec3& x, const Vec3& hint, double tol, Vec3& q, Vec3& nq) {
     q = I.closest_from(x, hint, &nq);
     return distance(q, x) <= tol;
   };
   std::vector<Vec3> cand0(static_cast<std::size_t>(nnew)), cand0_n(static_cast<std::size_t>(nnew));
+  std::vector<double> F_edge(static_cast<std::size_t>(nnew), 0);  // the ring's mean edge
   std::vector<char> cand0_ok(static_cast<std::size_t>(nnew), 0), sliver(static_cast<std::size_t>(nnew), 0);
   std::vector<Index> slot(static_cast<std::size_t>(nnew), kNone), list, slivers;
   std::vector<Vec3> extra, extra_n;
@@ -467,6 +468,7 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
       sliver[s] = ring_min_angle(s) < kSliver;
       if (slivers_only && !sliver[s]) continue;
       const Frame F = frame(s);
+      F_edge[s] = F.edge;
       if (!F.ok) {
         sliver[s] = 0;
         continue;
@@ -496,12 +498,10 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
       extra_ok[o] = onto(tangent(0.5 * (p + F.c)), 0.5 * F.edge, extra[o], extra_n[o]);
       extra_ok[o + 1] = onto(tangent(F.u), 0.5 * F.edge, extra[o + 1], extra_n[o + 1]);
       Vec3 q;
-      onto(F.c, 0, q, extra_n[o + 2]);
+      extra_ok[o + 2] = onto(F.c, kHuge, q, extra_n[o + 2]);
       extra[o + 2] = F.c;
-      extra_ok[o + 2] = 1;
-      onto(F.u, 0, q, extra_n[o + 3]);
+      extra_ok[o + 3] = onto(F.u, kHuge, q, extra_n[o + 3]);
       extra[o + 3] = F.u;
-      extra_ok[o + 3] = 1;
       const Vec3 e1 = normalized(std::abs(F.n.x) < 0.9 ? cross(F.n, Vec3{1, 0, 0}) : cross(F.n, Vec3{0, 1, 0}));
       const Vec3 e2 = cross(F.n, e1);
       for (int k = 0; k < kDirs; ++k) {
@@ -526,7 +526,7 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
         const std::size_t o = k == 0 ? 0 : static_cast<std::size_t>(kExtra * slot[s] + k - 1);
         if (!(k == 0 ? cand0_ok[s] : extra_ok[o])) continue;
         const Vec3 q = k == 0 ? cand0[s] : extra[o], nq = k == 0 ? cand0_n[s] : extra_n[o];
-        if (p == q) continue;
+        if (p == q || distance(p, q) > F_edge[s]) continue;  // (a jump to another sheet)
         double before = 180, after = 180;
         int against_before = 0, against_after = 0;
         for (Index r = start[s]; r < start[s + 1]; ++r) {
