@@ -386,6 +386,12 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
         if (v >= nvc) ring[static_cast<std::size_t>(fill[static_cast<std::size_t>(v - nvc)]++)] = f;
   }
   constexpr double kGoodAngle = 30, kSliver = 10;
+  // A vertex that stands out of its ring along the ring's normal by more than kTip times the
+  // ring's mean edge is at a tip or a ridge (ear, trunk, tusk, a rim): moving it in the tangent
+  // plane cuts the tip off and the input there gets far from the result (the input->result
+  // distance). Such a vertex moves only to open one of its faces below kTipSliver degrees.
+  constexpr double kTip = 0.1, kTipSliver = 5.5;
+  std::vector<char> tip(static_cast<std::size_t>(nnew), 0);
   // Candidates, tried in order: the Lloyd target on the input; for a vertex of a face below
   // kSliver also half of that step, the mean of the ring's vertices on the input, the Lloyd
   // target and the ring's mean themselves, off the input (where the input bends sharply across
@@ -469,6 +475,7 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
       if (slivers_only && !sliver[s]) continue;
       const Frame F = frame(s);
       F_edge[s] = F.edge;
+      tip[s] = F.ok && std::abs(dot(fine.positions[nvc + static_cast<Index>(s)] - F.u, F.n)) > kTip * F.edge;
       if (!F.ok) {
         sliver[s] = 0;
         continue;
@@ -544,6 +551,7 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
           against_after += !(dot(ny, n_dom) > 0) && !(dot(ny, nq) > 0);
         }
         if (against_after > against_before) continue;
+        if (tip[s] && !(before < kTipSliver && after > before)) continue;  // (a tip stays, see kTip)
         if (after < before && after < kGoodAngle) continue;
         if (k >= 3 && k <= 4 && !(after > before)) continue;  // (off the input: only to open a sliver)
         if (best < 0 || after > best_after) best = k, best_after = after, best_q = q;
