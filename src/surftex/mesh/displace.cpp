@@ -218,6 +218,13 @@ struct SurfaceReference::Impl {
 
   Impl(const TriMesh& m, const SurfaceReferenceOptions& o) : mesh(m), opts(o), diagonal(bbox_diagonal(m)), faces(m) {}
 
+  // The same, searched from `hint`, a point of the input no farther from p than its closest
+  // point may be (CGAL starts the traversal from it instead of the kd-tree's nearest sample).
+  Vec3 closest_from(const Vec3& p, const Vec3& hint, Vec3* n) const {
+    const auto hit = faces.tree->closest_point_and_primitive(p3(p), std::make_pair(p3(hint), faces.tris.cbegin()));
+    if (n) *n = faces.normal[static_cast<std::size_t>(faces.index(hit.second))];
+    return v3(hit.first);
+  }
   Vec3 closest(const Vec3& p, Vec3* n) const {
     const auto hit = faces.tree->closest_point_and_primitive(p3(p));
     if (n) *n = faces.normal[static_cast<std::size_t>(faces.index(hit.second))];
@@ -252,6 +259,8 @@ SurfaceReference::SurfaceReference(const TriMesh& input, const SurfaceReferenceO
     throw InvalidArgument("SurfaceReference: crease_angle_deg must be in (0, 180)");
   if (!(opts.max_ray_factor > 0) || !std::isfinite(opts.max_ray_factor))
     throw InvalidArgument("SurfaceReference: max_ray_factor must be > 0");
+  if (opts.relax_rounds < 0 || opts.relax_rounds > 100)
+    throw InvalidArgument("SurfaceReference: relax_rounds must be in [0, 100]");
   if (input.num_faces() == 0) throw InvalidArgument("SurfaceReference: the input mesh has no faces");
   for (const auto& f : input.faces)
     for (Index v : f)
@@ -333,6 +342,233 @@ std::vector<char> SurfaceReference::crease_halfedges(const TriMesh& mesh, const 
   return flag;
 }
 
+namespace displace_detail {
+
+// Smallest interior angle of triangle (a, b, c), degrees: the one opposite the shortest side.
+double tri_min_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double ab = dot(b - a, b - a), bc = dot(c - b, c - b), ca = dot(a - c, a - c);
+  if (bc <= ab && bc <= ca) return corner_angle_deg(a, b, c);
+  if (ca <= ab) return corner_angle_deg(b, c, a);
+  return corner_angle_deg(c, a, b);
+}
+
+}  // namespace displace_detail
+
+// Tangential relaxation on the input surface (the Lloyd step of Alliez et al. 2003 that the
+// remesher's smoothing uses, docs/remeshing.md step 3): each movable new vertex of `fine`
+// (indices nvc + i with movable[i]) goes to the area-weighted mean of its faces' centroids,
+// moved in the tangent plane (the area-weighted normal of its faces), and then onto the input
+// (closest point). Displacing the new vertices along the domain normals by different amounts
+// bunches them where the input curves away from a coarse domain (ear tips, a funnel, next to
+// a rim), and there triangles become slivers; the relaxation spreads them out again without
+// leaving the input. A move is kept only when it turns no face of the vertex against the input
+// normal at its new place (no more such faces than before) and does not lower the smallest
+// angle of its faces (or leaves it at 30 degrees or more).
+// Each round computes every vertex's target from the same positions (in parallel, one closest
+// point query each) and then accepts or refuses the moves in index order against the positions
+// as they are by then, so the result does not depend on the number of threads. Old vertices,
+// boundary and crease vertices stay where they are. Returns the number of accepted moves.
+Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index nvc, const std::vector<char>& movable,
+                                           const std::vector<Vec3>& domain_normal, int rounds) {
+  const Index nvf = fine.num_vertices(), nff = fine.num_faces();
+  const Index nnew = nvf - nvc;
+  // Faces around each new vertex (CSR, in face order).
+  std::vector<Index> start(static_cast<std::size_t>(nnew) + 1, 0), ring;
+  for (const auto& t : fine.faces)
+    for (Index v : t)
+      if (v >= nvc) ++start[static_cast<std::size_t>(v - nvc) + 1];
+  for (Index i = 0; i < nnew; ++i) start[static_cast<std::size_t>(i) + 1] += start[static_cast<std::size_t>(i)];
+  ring.resize(static_cast<std::size_t>(start.back()));
+  {
+    std::vector<Index> fill(start.begin(), start.end() - 1);
+    for (Index f = 0; f < nff; ++f)
+      for (Index v : fine.faces[f])
+        if (v >= nvc) ring[static_cast<std::size_t>(fill[static_cast<std::size_t>(v - nvc)]++)] = f;
+  }
+  constexpr double kGoodAngle = 30, kSliver = 10;
+  // A vertex that stands out of its ring along the ring's normal by more than kTip times the
+  // ring's mean edge is at a tip or a ridge (ear, trunk, tusk, a rim): moving it in the tangent
+  // plane cuts the tip off and the input there gets far from the result (the input->result
+  // distance). Such a vertex moves only to open one of its faces below kTipSliver degrees.
+  constexpr double kTip = 0.1, kTipSliver = 5.5;
+  std::vector<char> tip(static_cast<std::size_t>(nnew), 0);
+  // Candidates, tried in order: the Lloyd target on the input; for a vertex of a face below
+  // kSliver also half of that step, the mean of the ring's vertices on the input, the Lloyd
+  // target and the ring's mean themselves, off the input (where the input bends sharply across
+  // the ring, a hole's lip, the closest point of every target can be on the sliver's line
+  // again), and a pattern search: 8 directions in the tangent plane at a
+  // quarter of the ring's mean edge, on the input. No move is longer than the ring's mean edge
+  // (a longer one has jumped to another sheet).
+  constexpr int kDirs = 8, kExtra = 4 + kDirs;
+  constexpr double kHuge = std::numeric_limits<double>::infinity();
+  auto ring_min_angle = [&](std::size_t s) {
+    double m = 180;
+    for (Index r = start[s]; r < start[s + 1]; ++r) {
+      const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+      m = std::min(m, tri_min_angle_deg(fine.positions[t[0]], fine.positions[t[1]], fine.positions[t[2]]));
+    }
+    return m;
+  };
+  struct Frame {
+    Vec3 c, u, n;  // Lloyd target, ring mean, ring normal
+    double edge = 0;
+    bool ok = false;
+  };
+  auto frame = [&](std::size_t s) {
+    Frame F;
+    const Vec3 p = fine.positions[nvc + static_cast<Index>(s)];
+    double area = 0;
+    int corners = 0;
+    for (Index r = start[s]; r < start[s + 1]; ++r) {
+      const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+      const Vec3 &a = fine.positions[t[0]], &b = fine.positions[t[1]], &d = fine.positions[t[2]];
+      const Vec3 x = cross(b - a, d - a);
+      const double w = 0.5 * norm(x);
+      F.c += w * ((a + b + d) / 3.0);
+      F.n += x;
+      area += w;
+      for (Index v : t)
+        if (v != nvc + static_cast<Index>(s)) F.edge += distance(fine.positions[v], p), F.u += fine.positions[v], ++corners;
+    }
+    if (!(area > 0) || corners == 0 || !(norm(F.n) > 0)) return F;
+    F.c = F.c / area;
+    F.u = F.u / corners;
+    F.edge /= corners;
+    F.n = normalized(F.n);
+    F.ok = true;
+    return F;
+  };
+  // The input point nearest x, when it is within `tol` of x.
+  auto onto = [&](const Vec3& x, double tol, Vec3& q, Vec3& nq) {
+    q = I.closest(x, &nq);
+    return distance(q, x) <= tol;
+  };
+  auto onto_from = [&](const Vec3& x, const Vec3& hint, double tol, Vec3& q, Vec3& nq) {
+    q = I.closest_from(x, hint, &nq);
+    return distance(q, x) <= tol;
+  };
+  std::vector<Vec3> cand0(static_cast<std::size_t>(nnew)), cand0_n(static_cast<std::size_t>(nnew));
+  std::vector<double> F_edge(static_cast<std::size_t>(nnew), 0);  // the ring's mean edge
+  std::vector<char> cand0_ok(static_cast<std::size_t>(nnew), 0), sliver(static_cast<std::size_t>(nnew), 0);
+  std::vector<Index> slot(static_cast<std::size_t>(nnew), kNone), list, slivers;
+  std::vector<Vec3> extra, extra_n;
+  std::vector<char> extra_ok;
+  Index accepted = 0;
+  // After `rounds` rounds over all movable vertices, up to kSliverRounds more over the vertices
+  // of faces still below kSliver (few; moves never make new ones, and there the steps shrink
+  // as the sliver opens up).
+  constexpr int kSliverRounds = 24;
+  for (int round = 0; round < rounds + kSliverRounds; ++round) {
+    const bool slivers_only = round >= rounds;
+    if (round == rounds)
+      for (Index i = 0; i < nnew; ++i)
+        if (movable[static_cast<std::size_t>(i)] && ring_min_angle(static_cast<std::size_t>(i)) < kSliver) slivers.push_back(i);
+    const Index todo = slivers_only ? static_cast<Index>(slivers.size()) : nnew;
+    auto vertex = [&](Index j) { return slivers_only ? slivers[static_cast<std::size_t>(j)] : j; };
+    // Pass 1: the Lloyd candidate of every vertex, and which vertices are at a sliver.
+    #pragma omp parallel for schedule(dynamic, 256)
+    for (Index j = 0; j < todo; ++j) {
+      const std::size_t s = static_cast<std::size_t>(vertex(j));
+      cand0_ok[s] = sliver[s] = 0;
+      if (!movable[s]) continue;
+      sliver[s] = ring_min_angle(s) < kSliver;
+      if (slivers_only && !sliver[s]) continue;
+      const Frame F = frame(s);
+      F_edge[s] = F.edge;
+      tip[s] = F.ok && std::abs(dot(fine.positions[nvc + static_cast<Index>(s)] - F.u, F.n)) > kTip * F.edge;
+      if (!F.ok) {
+        sliver[s] = 0;
+        continue;
+      }
+      const Vec3 p = fine.positions[nvc + static_cast<Index>(s)];
+      const Vec3 d = F.c - p, t = p + (d - dot(d, F.n) * F.n);
+      // A closest point far from the tangent-plane target is on another sheet.
+      cand0_ok[s] = onto_from(t, p, 0.5 * F.edge, cand0[s], cand0_n[s]);
+    }
+    // Pass 2: the other candidates of the sliver vertices.
+    list.clear();
+    for (Index j = 0; j < todo; ++j)
+      if (sliver[static_cast<std::size_t>(vertex(j))]) {
+        slot[static_cast<std::size_t>(vertex(j))] = static_cast<Index>(list.size());
+        list.push_back(vertex(j));
+      }
+    extra.assign(kExtra * list.size(), Vec3{});
+    extra_n.assign(kExtra * list.size(), Vec3{});
+    extra_ok.assign(kExtra * list.size(), 0);
+    #pragma omp parallel for schedule(dynamic, 16)
+    for (Index l = 0; l < static_cast<Index>(list.size()); ++l) {
+      const std::size_t s = static_cast<std::size_t>(list[static_cast<std::size_t>(l)]);
+      const std::size_t o = static_cast<std::size_t>(kExtra * l);
+      const Frame F = frame(s);
+      const Vec3 p = fine.positions[nvc + static_cast<Index>(s)];
+      auto tangent = [&](const Vec3& x) { const Vec3 d = x - p; return p + (d - dot(d, F.n) * F.n); };
+      extra_ok[o] = onto(tangent(0.5 * (p + F.c)), 0.5 * F.edge, extra[o], extra_n[o]);
+      extra_ok[o + 1] = onto(tangent(F.u), 0.5 * F.edge, extra[o + 1], extra_n[o + 1]);
+      Vec3 q;
+      extra_ok[o + 2] = onto(F.c, kHuge, q, extra_n[o + 2]);
+      extra[o + 2] = F.c;
+      extra_ok[o + 3] = onto(F.u, kHuge, q, extra_n[o + 3]);
+      extra[o + 3] = F.u;
+      const Vec3 e1 = normalized(std::abs(F.n.x) < 0.9 ? cross(F.n, Vec3{1, 0, 0}) : cross(F.n, Vec3{0, 1, 0}));
+      const Vec3 e2 = cross(F.n, e1);
+      for (int k = 0; k < kDirs; ++k) {
+        const double a = 2 * kPiValue * k / kDirs;
+        const Vec3 x = p + (0.25 * F.edge) * (std::cos(a) * e1 + std::sin(a) * e2);
+        extra_ok[o + 4 + k] = onto(x, 0.5 * F.edge, extra[o + 4 + k], extra_n[o + 4 + k]);
+      }
+    }
+    // Acceptance, in index order against the positions as they are by then. Around a sliver
+    // the candidate that gives the largest smallest angle wins; elsewhere the Lloyd step, when
+    // it is acceptable.
+    Index moved = 0;
+    for (Index j = 0; j < todo; ++j) {
+      const std::size_t s = static_cast<std::size_t>(vertex(j));
+      const Index v = nvc + static_cast<Index>(s);
+      const Vec3 p = fine.positions[v];
+      const int n_cand = sliver[s] ? 1 + kExtra : 1;
+      int best = -1;
+      double best_after = 0;
+      Vec3 best_q;
+      for (int k = 0; k < n_cand; ++k) {
+        const std::size_t o = k == 0 ? 0 : static_cast<std::size_t>(kExtra * slot[s] + k - 1);
+        if (!(k == 0 ? cand0_ok[s] : extra_ok[o])) continue;
+        const Vec3 q = k == 0 ? cand0[s] : extra[o], nq = k == 0 ? cand0_n[s] : extra_n[o];
+        if (p == q || distance(p, q) > F_edge[s]) continue;  // (a jump to another sheet)
+        double before = 180, after = 180;
+        int against_before = 0, against_after = 0;
+        for (Index r = start[s]; r < start[s + 1]; ++r) {
+          const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+          Vec3 x[3], y[3];
+          for (int i = 0; i < 3; ++i) x[i] = y[i] = fine.positions[t[i]];
+          for (int i = 0; i < 3; ++i)
+            if (t[i] == v) y[i] = q;
+          before = std::min(before, tri_min_angle_deg(x[0], x[1], x[2]));
+          after = std::min(after, tri_min_angle_deg(y[0], y[1], y[2]));
+          // Folded as the displacement's guard judges it: against the domain and the input.
+          const Vec3 n_dom = domain_normal[static_cast<std::size_t>(ring[static_cast<std::size_t>(r)])];
+          const Vec3 nx = cross(x[1] - x[0], x[2] - x[0]), ny = cross(y[1] - y[0], y[2] - y[0]);
+          against_before += !(dot(nx, n_dom) > 0) && !(dot(nx, nq) > 0);
+          against_after += !(dot(ny, n_dom) > 0) && !(dot(ny, nq) > 0);
+        }
+        if (against_after > against_before) continue;
+        if (tip[s] && !(before < kTipSliver && after > before)) continue;  // (a tip stays, see kTip)
+        if (after < before && after < kGoodAngle) continue;
+        if (k >= 3 && k <= 4 && !(after > before)) continue;  // (off the input: only to open a sliver)
+        if (best < 0 || after > best_after) best = k, best_after = after, best_q = q;
+        if (!sliver[s]) break;
+      }
+      if (best >= 0) {
+        fine.positions[v] = best_q;
+        ++moved;
+      }
+    }
+    accepted += moved;
+    if (moved == 0 && round >= rounds - 1) break;
+    if (moved == 0) round = rounds - 1;  // (the next round is the first sliver round)
+  }
+  return accepted;
+}
+
 std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connectivity& coarse_conn,
                                              const std::vector<char>& coarse_crease, TriMesh& fine,
                                              DisplaceReport* report) const {
@@ -405,6 +641,10 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
     }
     moved[s] = q;
   }
+  // Unit normals of the fine faces at their domain (undisplaced) positions.
+  std::vector<Vec3> n0(static_cast<std::size_t>(fine.num_faces()));
+  #pragma omp parallel for schedule(static)
+  for (Index f = 0; f < fine.num_faces(); ++f) n0[static_cast<std::size_t>(f)] = face_normal(fine, f);
   // No folds: a fine face that turned over against the domain (its normal and the undisplaced
   // face's have a negative dot product) and points against the input too (against the normal of
   // the input face nearest its centroid), or degenerates, gets its new vertices back at their
@@ -415,9 +655,6 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
   {
     const Index nff = fine.num_faces();
     auto at = [&](Index v) { return v < nvc ? fine.positions[v] : moved[static_cast<std::size_t>(v - nvc)]; };
-    std::vector<Vec3> n0(static_cast<std::size_t>(nff));
-    #pragma omp parallel for schedule(static)
-    for (Index f = 0; f < nff; ++f) n0[static_cast<std::size_t>(f)] = face_normal(fine, f);
     std::vector<char> bad(static_cast<std::size_t>(nff), 0), revert(static_cast<std::size_t>(nnew), 0);
     for (int round = 0; round < 4; ++round) {
       #pragma omp parallel for schedule(static)
@@ -461,6 +698,15 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
       case kCrease: ++rep.crease; break;
       default: ++rep.kept; break;
     }
+  }
+  // Tangential relaxation of the interior new vertices on the input (the slivers, below).
+  if (I.opts.relax_rounds > 0) {
+    std::vector<char> movable(static_cast<std::size_t>(nnew));
+    for (Index i = 0; i < nnew; ++i) {
+      const char k = kind[static_cast<std::size_t>(i)];
+      movable[static_cast<std::size_t>(i)] = k == kRay || k == kClosest || k == kKept;
+    }
+    rep.relaxed = relax_new_vertices(I, fine, nvc, movable, n0, I.opts.relax_rounds);
   }
   if (report) *report = rep;
   // The fine crease halfedges: the two halves of each coarse crease edge (corner child i runs
