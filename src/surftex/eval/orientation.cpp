@@ -119,22 +119,10 @@ StructureOrientation mesh_structure_orientation(const HierarchyLevel& L, const F
   return from_tensor(xx, xy, yy);
 }
 
-OrientationReport compare_mesh_orientation(const HierarchyLevel& level, const FaceSignal& colours,
-                                           const std::vector<float>& field_angle, const Image& sample) {
-  const StructureOrientation r = mesh_structure_orientation(level, colours, field_angle), s = structure_orientation(sample);
-  OrientationReport o;
-  o.angle_deg_result = r.angle_deg;
-  o.angle_deg_sample = s.angle_deg;
-  o.coherence_result = r.coherence;
-  o.coherence_sample = s.coherence;
-  o.coherence_ratio = s.coherence > 0 ? r.coherence / s.coherence : 0;
-  const double e = wrap180(r.angle_deg - s.angle_deg);
-  o.angle_error_deg = std::min(e, 180.0 - e);
-  return o;
-}
-
-OrientationReport compare_orientation(const Image& result, const Image& sample, std::optional<double> asked_deg) {
-  const StructureOrientation r = structure_orientation(result), s = structure_orientation(sample);
+namespace {
+// The report of result orientation r against the sample's s, the angle error taken after
+// turning the sample by `asked_deg` (modulo 180: stripes have no sign).
+OrientationReport report_of(const StructureOrientation& r, const StructureOrientation& s, std::optional<double> asked_deg) {
   OrientationReport o;
   o.angle_deg_result = r.angle_deg;
   o.angle_deg_sample = s.angle_deg;
@@ -145,6 +133,16 @@ OrientationReport compare_orientation(const Image& result, const Image& sample, 
   const double e = wrap180(r.angle_deg - s.angle_deg - asked_deg.value_or(0.0));
   o.angle_error_deg = std::min(e, 180.0 - e);
   return o;
+}
+}  // namespace
+
+OrientationReport compare_mesh_orientation(const HierarchyLevel& level, const FaceSignal& colours,
+                                           const std::vector<float>& field_angle, const Image& sample) {
+  return report_of(mesh_structure_orientation(level, colours, field_angle), structure_orientation(sample), std::nullopt);
+}
+
+OrientationReport compare_orientation(const Image& result, const Image& sample, std::optional<double> asked_deg) {
+  return report_of(structure_orientation(result), structure_orientation(sample), asked_deg);
 }
 
 }  // namespace surftex
