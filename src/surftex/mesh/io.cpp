@@ -432,6 +432,10 @@ void check_gltf_ranges(const GltfContext& c, const nlohmann::json& j, const std:
     std::uintmax_t n = 0;
     for (const auto& [name, k] : types)
       if (type == name) n = k;
+    // glTF 1.0 requires both; assimp 5.2.5's importer crashes on some accessors without them
+    // (found by fuzzing), so none is taken from a default.
+    if (v1 && (!acc.contains("componentType") || !acc.contains("type")))
+      fail(c.path, what + ": no 'componentType' or 'type' (both are required)", "the file is corrupt: re-export it");
     if (comp == 0 || n == 0) fail(c.path, what + ": unknown componentType or type", "the file is corrupt: re-export it");
     access[key] = Access{*view_ref, count_of(acc, "byteOffset").value_or(0), count_of(acc, "byteStride").value_or(0),
                          count_of(acc, "componentType").value_or(v1 ? 5120 : 0), n};
@@ -530,11 +534,9 @@ void check_gltf_json(const GltfContext& c, const std::string& text) {
       }
     }
   }
-  if (v1 && c.glb_bin) {  // assimp makes the body buffer itself, listed in the JSON or not
-    buffer_bytes["binary_glTF"] = *c.glb_bin;
-    buffer_bytes["KHR_binary_glTF"] = *c.glb_bin;
-    sources["binary_glTF"] = sources["KHR_binary_glTF"] = BufferSource{{}, c.path, c.glb_bin_offset};
-  }
+  // glTF 1.0 binary: the body buffer must be listed in "buffers" (KHR_binary_glTF requires it;
+  // assimp 5.2.5 dereferences a null buffer when a view names an unlisted one: found by fuzzing),
+  // so it is known only through the loop above.
   for (const auto& [key, mesh] : table_of(j, "meshes")) {
     if (!mesh->is_object() || !mesh->contains("primitives") || !(*mesh)["primitives"].is_array()) continue;
     for (const auto& prim : (*mesh)["primitives"])
