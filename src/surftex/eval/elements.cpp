@@ -95,6 +95,14 @@ ElementSizes element_sizes(const Image& grey, float threshold, int x0, int y0, i
 // Windows of the sample's size covering the result: along each axis as many as it takes
 // (ceil(R / w)), spread evenly from one border to the other (they overlap where R is not a
 // multiple of w), so that every pixel is measured and none is favoured by position.
+void check_result_covers_sample(const std::string& measure, const Image& sample, const Image& result) {
+  if (sample.empty() || result.empty()) throw InvalidArgument(measure + ": empty image");
+  if (result.width < sample.width || result.height < sample.height)
+    throw InvalidArgument(measure + ": the result (" + std::to_string(result.width) + " x " +
+                          std::to_string(result.height) + ") is smaller than the sample (" +
+                          std::to_string(sample.width) + " x " + std::to_string(sample.height) + ")");
+}
+
 std::vector<int> covering_window_starts(int R, int w) {
   const int n = (R + w - 1) / w;
   std::vector<int> s;
@@ -103,12 +111,8 @@ std::vector<int> covering_window_starts(int R, int w) {
 }
 
 ElementReport element_size_error(const Image& sample, const Image& result) {
-  if (sample.empty() || result.empty()) throw InvalidArgument("element sizes: empty image");
+  check_result_covers_sample("element sizes", sample, result);
   const int w = sample.width, h = sample.height;
-  if (result.width < w || result.height < h)
-    throw InvalidArgument("element sizes: the result (" + std::to_string(result.width) + " x " +
-                          std::to_string(result.height) + ") is smaller than the sample (" + std::to_string(w) + " x " +
-                          std::to_string(h) + ")");
   ElementReport rep;
   const Image gs = blurred_grey(sample), gr = blurred_grey(result);
   rep.threshold = otsu_threshold(gs);

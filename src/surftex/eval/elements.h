@@ -14,6 +14,7 @@
 //     the same element sizes, 1 twice or half as large.
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "surftex/image/image.h"
@@ -39,6 +40,10 @@ Image blurred_grey(const Image& img, double sigma = 1.0);
 
 /// Step 3 on one binarised window [x0, x0 + w) x [y0, y0 + h) of a grey image.
 ElementSizes element_sizes(const Image& grey, float threshold, int x0, int y0, int w, int h);
+
+/// Throws InvalidArgument ("<measure>: ...") for an empty image or a result smaller than the
+/// sample: the windowed measures (element sizes, spectrum) compare windows of the sample's size.
+void check_result_covers_sample(const std::string& measure, const Image& sample, const Image& result);
 
 /// Windows of size w covering [0, R): ceil(R / w) of them, spread evenly from one border to
 /// the other (overlapping where R is not a multiple of w); their first coordinates. R >= w.

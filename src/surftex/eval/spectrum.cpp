@@ -85,12 +85,8 @@ std::vector<double> welch_power_spectrum(const Image& img, int x0, int y0, int w
 }
 
 SpectrumReport spectrum_error(const Image& sample, const Image& result) {
-  if (sample.empty() || result.empty()) throw InvalidArgument("spectrum: empty image");
+  check_result_covers_sample("spectrum", sample, result);
   const int w = sample.width, h = sample.height;
-  if (result.width < w || result.height < h)
-    throw InvalidArgument("spectrum: the result (" + std::to_string(result.width) + " x " +
-                          std::to_string(result.height) + ") is smaller than the sample (" + std::to_string(w) + " x " +
-                          std::to_string(h) + ")");
   SpectrumReport rep;
   rep.sample = welch_power_spectrum(sample, 0, 0, w, h);
   rep.result.assign(rep.sample.size(), 0.0);
