@@ -326,9 +326,10 @@ const T* find_in(const std::map<std::string, T>& m, const std::optional<std::str
 
 /// assimp's glTF 1.0 importer builds faces from a primitive's indices without checking them,
 /// then ai_asserts (abort()s, in Debian's build) that every index is below the vertex count, and
-/// its strip and fan code writes face 0 of an empty array when there are too few corners (both
-/// found by fuzzing). So: enough corners for the mode, and every index value, read from the
-/// buffer, below the POSITION count.
+/// its strip and fan code writes face 0 of an empty array when there are too few corners and
+/// reads faces it has not built when there are more than three (all found by fuzzing). So:
+/// enough corners for the mode, no strip or fan of more than one triangle, and every index
+/// value, read from the buffer, below the POSITION count.
 template <class AccessMap, class ViewMap>
 void check_gltf1_primitive(const GltfContext& c, const std::string& mesh, std::uintmax_t mode, std::uintmax_t positions,
                            const std::optional<std::string>& idx, std::uintmax_t corners, const AccessMap& access,
@@ -338,6 +339,12 @@ void check_gltf1_primitive(const GltfContext& c, const std::string& mesh, std::u
   if (corners < need)
     fail(c.path, what + ": a strip or fan primitive with fewer than " + std::to_string(need) + " corners",
          "the file is corrupt: re-export it");
+  // Past one triangle its strip and fan code reads the corners of a face it has not built yet
+  // (a null dereference with indices, an ai_assert without: found by fuzzing, and it happens on
+  // every such valid file), so those are refused until assimp is fixed.
+  if ((mode == 5 || mode == 6) && corners > 3)
+    fail(c.path, what + ": a glTF 1.0 triangle strip or fan, which assimp 5.2.5 cannot read",
+         "convert the file to glTF 2.0 (e.g. import and export it in Blender) or to triangles");
   if (!idx) return;
   if (positions == 0) fail(c.path, what + ": a primitive with indices but no POSITION", "the file is corrupt: re-export it");
   const auto a = access.find(*idx);
