@@ -18,6 +18,8 @@
 
 #include "surftex/core/error.h"
 #include "surftex/hierarchy/face_hierarchy.h"
+#include "surftex/mesh/decimate.h"
+#include "surftex/mesh/displace.h"
 #include "surftex/mesh/io.h"
 #include "surftex/hierarchy/base_stats.h"
 #include "surftex/mesh/mesh_stats.h"
@@ -333,4 +335,100 @@ TEST(MeshStats, InfoJsonHasTheKeysTheCliPrints) {
   EXPECT_NE(text.find("input:"), std::string::npos);
   EXPECT_NE(text.find("remeshed:"), std::string::npos);
   EXPECT_NE(text.find("genus 1"), std::string::npos);
+}
+
+// ---- the simplified working copy of a huge input (decimate.h, RemeshOptions::max_working_faces)
+
+namespace {
+
+std::set<std::tuple<double, double, double>> boundary_points(const TriMesh& m) {
+  const Connectivity c(m);
+  std::set<std::tuple<double, double, double>> out;
+  for (Index v = 0; v < m.num_vertices(); ++v)
+    if (c.vertex_halfedge(v) != kNone && c.is_boundary_vertex(v))
+      out.insert({m.positions[v].x, m.positions[v].y, m.positions[v].z});
+  return out;
+}
+
+// Distance from p to the nearest boundary edge of m.
+double distance_to_boundary(const TriMesh& m, const Connectivity& c, const Vec3& p) {
+  double best = std::numeric_limits<double>::infinity();
+  for (Index h = 0; h < c.num_halfedges(); ++h) {
+    if (c.opposite(h) != kNone) continue;
+    const Vec3 a = m.positions[c.source(h)], ab = m.positions[c.target(h)] - a;
+    const double t = std::clamp(dot(p - a, ab) / std::max(dot(ab, ab), 1e-300), 0.0, 1.0);
+    best = std::min(best, distance(p, a + t * ab));
+  }
+  return best;
+}
+
+}  // namespace
+
+TEST(Decimate, KeepsTopologyRimsAndIsDeterministic) {
+  const TriMesh input = load("mech_holes");
+  const Topology before = topology(input, Connectivity(input));
+  const DecimateOptions opts{.target_faces = 3000};
+  const TriMesh d = decimate(input, opts);
+  EXPECT_LE(d.num_faces(), 3150);
+  EXPECT_GE(d.num_faces(), 2400);
+  const Topology after = topology(d, Connectivity(d));
+  EXPECT_EQ(after.genus, before.genus);
+  EXPECT_EQ(after.components, before.components);
+  EXPECT_EQ(after.boundary_loops, before.boundary_loops);
+  // Boundary edges never collapse and their vertices never move: the rims are the input's, exactly.
+  EXPECT_EQ(boundary_points(d), boundary_points(input));
+  // The surface stays close (shortest edges first, each to its midpoint): 0.89 % of the
+  // diagonal at most at this 3.4x reduction of a coarsely tessellated CAD part.
+  EXPECT_LT(measure_fidelity(input, d, {.samples = 20000}).max_pct, 1.5);
+  const TriMesh again = decimate(input, opts);
+  EXPECT_EQ(again.positions, d.positions);
+  EXPECT_EQ(again.faces, d.faces);
+  EXPECT_THROW(decimate(input, {.target_faces = 0}), InvalidArgument);
+}
+
+TEST(Decimate, KeepsACubesEdgesAndCorners) {
+  const TriMesh cube = test::grid_cube(12);
+  const TriMesh d = decimate(cube, {.target_faces = cube.num_faces() / 4});
+  EXPECT_LT(d.num_faces(), cube.num_faces() / 3);
+  EXPECT_NEAR(sharp_edge_length(d), 12.0, 1e-9);
+  for (int corner = 0; corner < 8; ++corner) {
+    const Vec3 p(corner & 1, (corner >> 1) & 1, (corner >> 2) & 1);
+    double nearest = 1e9;
+    for (const Vec3& q : d.positions) nearest = std::min(nearest, distance(p, q));
+    EXPECT_EQ(nearest, 0.0) << "corner " << corner;
+  }
+}
+
+TEST(Remesh, HugeInputIsRemeshedFromASimplifiedCopy) {
+  // mech_holes (10,192 faces) at a 120-face base with max_working_faces 1: the working copy has
+  // 64 x 120 = 7,680 faces. The base keeps the topology and the rims, and fits as well as one
+  // remeshed from the input itself.
+  const TriMesh input = load("mech_holes");
+  RemeshOptions opts;
+  opts.target_faces = 120;
+  RemeshReport direct_report, report;
+  const TriMesh direct = remesh_to_base(input, opts, &direct_report);
+  EXPECT_EQ(direct_report.working_faces, 0);
+  opts.max_working_faces = 1;
+  const TriMesh base = remesh_to_base(input, opts, &report);
+  EXPECT_GT(report.working_faces, 6000);
+  EXPECT_LE(report.working_faces, 7680 * 21 / 20);
+  const MeshStats s = compute_base_stats(base);
+  EXPECT_EQ(s.genus, 0);
+  EXPECT_EQ(s.boundary_loops, 4);
+  EXPECT_NEAR(static_cast<double>(s.faces), 120.0, 12.0);
+  const Connectivity ic(input), bc(base);
+  Vec3 lo = input.positions[0], hi = lo;
+  for (const Vec3& p : input.positions) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  const double diag = distance(lo, hi);
+  for (Index v = 0; v < base.num_vertices(); ++v)
+    if (bc.is_boundary_vertex(v)) EXPECT_LT(distance_to_boundary(input, ic, base.positions[v]), 1e-9 * diag);
+  const Fidelity via_copy = measure_fidelity(input, base, {.samples = 20000});
+  const Fidelity from_input = measure_fidelity(input, direct, {.samples = 20000});
+  EXPECT_LT(via_copy.mean_pct, 1.25 * from_input.mean_pct + 0.01) << from_input.mean_pct;
+  opts.max_working_faces = -1;
+  EXPECT_THROW(remesh_to_base(input, opts), InvalidArgument);
 }

@@ -27,6 +27,7 @@
 #include <CGAL/boost/graph/Euler_operations.h>
 
 #include "surftex/core/error.h"
+#include "surftex/mesh/decimate.h"
 
 namespace surftex {
 
@@ -58,6 +59,7 @@ constexpr double kMaxDihedralDeg = 45;     // a flip may not make a dihedral sha
 constexpr double kOddPenalty = 1.5;        // energy of an odd interior valence in step 3
 constexpr int kParityRounds = 4;
 constexpr double kFaceBudget = 0.08;       // steps 2-3 keep the face count within 8 % of the target
+constexpr std::int64_t kWorkingFacesPerTargetFace = 64;  // RemeshOptions::max_working_faces
 // CGAL's first run starts at this multiple of the equilateral length sqrt(4 A / (sqrt(3) F)):
 // its result has edges shorter than L on average, so at that length it made 8-21 % too many
 // faces (the L it settled at was 1.04-1.10 times it, median 1.075, on the six shared meshes
@@ -927,6 +929,7 @@ void check_options(const RemeshOptions& o) {
   if (o.regularize_rounds < 0 || o.regularize_rounds > 1000) fail("regularize_rounds must be in [0, 1000]");
   if (o.smoothing_steps < 0 || o.smoothing_steps > 1000) fail("smoothing_steps must be in [0, 1000]");
   if (!(o.min_angle_bound_deg >= 0 && o.min_angle_bound_deg <= 60)) fail("min_angle_bound_deg must be in [0, 60]");
+  if (o.max_working_faces < 0) fail("max_working_faces must be >= 0 (0: never simplify)");
 }
 
 std::string topology_string(const Topology& t) {
@@ -1010,11 +1013,17 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   const auto t_start = std::chrono::steady_clock::now();
   check_options(opts);
   if (input.num_faces() == 0) throw TopologyError("remesh: the input mesh has no faces");
-  const Connectivity input_conn(input);  // throws TopologyError when not manifold
-  const Topology input_topo = topology(input, input_conn);
+  const Topology input_topo = topology(input, Connectivity(input));  // throws TopologyError when not manifold
 
   RemeshReport rep;
   rep.target_faces = opts.target_faces;
+  // A huge input is remeshed from a simplified working copy (RemeshOptions::max_working_faces).
+  const std::int64_t working = std::max(opts.max_working_faces, kWorkingFacesPerTargetFace * opts.target_faces);
+  std::optional<TriMesh> simplified;
+  if (opts.max_working_faces > 0 && input.num_faces() > working) {
+    simplified = decimate(input, {.target_faces = working, .crease_angle_deg = opts.crease_angle_deg});
+    rep.working_faces = simplified->num_faces();
+  }
   auto record = [&](const char* name, const SM& sm, double secs) {
     if (!opts.record_stages) return;
     RemeshStage st{name, {}, to_trimesh(sm)};
@@ -1023,7 +1032,8 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
     rep.stages.push_back(std::move(st));
   };
 
-  SM src = to_surface_mesh(input);
+  SM src = to_surface_mesh(simplified ? *simplified : input);
+  simplified.reset();
   const double area = surface_area(src);
   if (!(area > 0)) throw TopologyError("remesh: the input mesh has zero area");
   const double target = static_cast<double>(opts.target_faces);

@@ -77,6 +77,12 @@ struct RemeshOptions {
   bool even_valence = true;
   /// Record MeshStats after each step in RemeshReport::stages (costs a little time).
   bool record_stages = false;
+  /// An input with more faces than max(max_working_faces, 64 x target_faces) is first
+  /// simplified to that many (decimate.h: quadric edge collapses, rims and creases kept) and
+  /// remeshed from the simplified copy: the remesher holds several copies of its input (about
+  /// 400 bytes per input face) and spends most of its time collapsing it. The displacement
+  /// (displace.h) still samples the full input. 0: never.
+  std::int64_t max_working_faces = 1'000'000;
 };
 
 struct RemeshStage {
@@ -91,6 +97,7 @@ struct RemeshReport {
   double target_edge_length = 0;    ///< the L of the run that was kept
   int remesh_runs = 0;              ///< CGAL runs made (1 + corrections)
   Index crease_edges = 0;           ///< input edges kept as creases (after dropping short chains)
+  Index working_faces = 0;          ///< faces of the simplified working copy, 0 when none was made
   Index flips = 0, splits = 0, collapses = 0;  ///< moves of steps 2 and 3 (a look-ahead counts 2 flips)
   std::vector<RemeshStage> stages;  ///< when RemeshOptions::record_stages
   double seconds = 0;

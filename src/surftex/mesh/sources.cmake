@@ -12,6 +12,8 @@ list(APPEND SURFTEX_SOURCES src/surftex/mesh/mesh_stats.cpp)
 list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/remesh.cpp src/surftex/mesh/io_soup.cpp)
 # displace.cpp: the displacement onto the input surface and the fidelity measures (AABB trees).
 list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/displace.cpp)
+# decimate.cpp: the quadric edge collapses of a huge input before remeshing (decimate.h).
+list(APPEND SURFTEX_CGAL_SOURCES src/surftex/mesh/decimate.cpp)
 # io.cpp: assimp for the other formats, and the checks; repair.cpp is plain C++.
 list(APPEND SURFTEX_SOURCES src/surftex/mesh/io.cpp src/surftex/mesh/repair.cpp)
 # units.cpp: the power-of-two rescaling of meshes in absurd units (units.h).
