@@ -16,7 +16,7 @@
 #include <CGAL/AABB_segment_primitive.h>
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
+#include <boost/iterator/counting_iterator.hpp>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 
 #include "surftex/core/error.h"
@@ -32,9 +32,7 @@ using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using P3 = K::Point_3;
 using Tri = K::Triangle_3;
 using Seg = K::Segment_3;
-using TriIt = std::vector<Tri>::const_iterator;
 using SegIt = std::vector<Seg>::const_iterator;
-using TriTree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_triangle_primitive<K, TriIt>>>;
 using SegTree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_segment_primitive<K, SegIt>>>;
 
 constexpr double kPiValue = 3.14159265358979323846;
@@ -42,35 +40,71 @@ constexpr double kPiValue = 3.14159265358979323846;
 inline Vec3 v3(const P3& p) { return {p.x(), p.y(), p.z()}; }
 inline P3 p3(const Vec3& v) { return {v.x, v.y, v.z}; }
 
+struct TriangleSet;
+
+// An AABB tree primitive that is a face number: its triangle is read from the mesh when CGAL
+// asks (the tree's shared data is the TriangleSet), so the tree holds 4 bytes per face instead
+// of a 72-byte copy of its triangle (5M input faces: 340 MB less). The triangles and reference
+// points are the same doubles as a copy's, so the tree and every query answer are the same.
+struct FacePrimitive {
+  using Id = Index;
+  using Point = P3;
+  using Datum = Tri;
+  using Shared_data = const TriangleSet*;
+  FacePrimitive() = default;
+  template <class It>
+  FacePrimitive(It it, const TriangleSet*) : id_(static_cast<Index>(*it)) {}
+  Id id() const { return id_; }
+  inline Datum datum(Shared_data s) const;
+  inline Point reference_point(Shared_data s) const;
+  static Shared_data construct_shared_data(const TriangleSet* s) { return s; }
+
+ private:
+  Index id_ = 0;
+};
+using TriTree = CGAL::AABB_tree<CGAL::AABB_traits<K, FacePrimitive>>;
+
 // The non-degenerate triangles of a mesh in an AABB tree, with their unit normals. The tree is
 // built and its distance accelerator primed here, so that queries from several threads only
-// read it.
+// read it. It refers to `m`, which must outlive it (and it does not move: the tree points at it).
 struct TriangleSet {
-  std::vector<Tri> tris;
+  const TriMesh* mesh;
+  std::vector<Index> face;   // the mesh's face of each triangle (the primitives' ids index this)
   std::vector<Vec3> normal;
-  std::vector<double> area;  // per triangle of `tris`
+  std::vector<double> area;  // per triangle
   std::optional<TriTree> tree;
 
-  explicit TriangleSet(const TriMesh& m) {
-    tris.reserve(m.faces.size());
+  explicit TriangleSet(const TriMesh& m) : mesh(&m) {
+    face.reserve(m.faces.size());
     for (Index f = 0; f < m.num_faces(); ++f) {
       const auto& t = m.faces[f];
       const Vec3 &a = m.positions[t[0]], &b = m.positions[t[1]], &c = m.positions[t[2]];
       const Vec3 n = cross(b - a, c - a);
       const double len = norm(n);
       if (!(len > 0) || !std::isfinite(len)) continue;
-      tris.emplace_back(p3(a), p3(b), p3(c));
+      face.push_back(f);
       normal.push_back(n / len);
       area.push_back(0.5 * len);
     }
-    if (tris.empty()) throw InvalidArgument("the mesh has no triangle of non-zero area");
-    tree.emplace(tris.cbegin(), tris.cend());
+    if (face.empty()) throw InvalidArgument("the mesh has no triangle of non-zero area");
+    const Index n = static_cast<Index>(face.size());
+    tree.emplace(boost::counting_iterator<Index>(0), boost::counting_iterator<Index>(n), this);
     tree->build();
     tree->accelerate_distance_queries();
-    (void)tree->closest_point(tris.front().vertex(0));  // builds the accelerator now
+    (void)tree->closest_point(corner0(0));  // builds the accelerator now
   }
-  Index index(TriIt it) const { return static_cast<Index>(it - tris.cbegin()); }
+  TriangleSet(const TriangleSet&) = delete;
+  TriangleSet& operator=(const TriangleSet&) = delete;
+  P3 corner0(Index i) const { return p3(mesh->positions[mesh->faces[face[static_cast<std::size_t>(i)]][0]]); }
+  Tri triangle(Index i) const {
+    const auto& t = mesh->faces[face[static_cast<std::size_t>(i)]];
+    return {p3(mesh->positions[t[0]]), p3(mesh->positions[t[1]]), p3(mesh->positions[t[2]])};
+  }
+  Index index(Index id) const { return id; }
 };
+
+FacePrimitive::Datum FacePrimitive::datum(Shared_data s) const { return s->triangle(id_); }
+FacePrimitive::Point FacePrimitive::reference_point(Shared_data s) const { return s->corner0(id_); }
 
 struct SegmentSet {
   std::vector<Seg> segs;
@@ -110,7 +144,7 @@ std::vector<Vec3> sample_by_area(const TriangleSet& set, std::int64_t n, std::ui
     const double u = (static_cast<double>(i) + unit(seed, i, 0)) / static_cast<double>(n) * total;
     const std::size_t f = std::min<std::size_t>(std::upper_bound(cum.begin(), cum.end(), u) - cum.begin(), cum.size() - 1);
     const double s = std::sqrt(unit(seed, i, 1)), t = unit(seed, i, 2);
-    const Tri& tri = set.tris[f];
+    const Tri tri = set.triangle(static_cast<Index>(f));
     const Vec3 a = v3(tri.vertex(0)), b = v3(tri.vertex(1)), c = v3(tri.vertex(2));
     out[static_cast<std::size_t>(i)] = (1 - s) * a + (s * (1 - t)) * b + (s * t) * c;
   }
@@ -216,12 +250,12 @@ struct SurfaceReference::Impl {
     return boundary_point(la, sa + 0.5 * delta);
   }
 
-  Impl(const TriMesh& m, const SurfaceReferenceOptions& o) : mesh(m), opts(o), diagonal(bbox_diagonal(m)), faces(m) {}
+  Impl(const TriMesh& m, const SurfaceReferenceOptions& o) : mesh(m), opts(o), diagonal(bbox_diagonal(m)), faces(mesh) {}
 
   // The same, searched from `hint`, a point of the input no farther from p than its closest
   // point may be (CGAL starts the traversal from it instead of the kd-tree's nearest sample).
   Vec3 closest_from(const Vec3& p, const Vec3& hint, Vec3* n) const {
-    const auto hit = faces.tree->closest_point_and_primitive(p3(p), std::make_pair(p3(hint), faces.tris.cbegin()));
+    const auto hit = faces.tree->closest_point_and_primitive(p3(p), std::make_pair(p3(hint), Index{0}));
     if (n) *n = faces.normal[static_cast<std::size_t>(faces.index(hit.second))];
     return v3(hit.first);
   }
