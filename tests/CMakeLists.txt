@@ -56,6 +56,10 @@ target_link_libraries(test_untrusted PRIVATE ZLIB::ZLIB)
 target_compile_definitions(test_untrusted PRIVATE SURFTEX_REGRESS_DIR="${PROJECT_SOURCE_DIR}/tests/regress")
 add_dependencies(test_untrusted surftex_cli)
 surftex_test(test_bake test_bake.cpp)
+# Not a test: prints the atlas table of docs/texture-maps.md (SURFTEX_DUMP=DIR: pictures).
+add_executable(atlas_stats atlas_stats.cpp)
+target_link_libraries(atlas_stats PRIVATE surftex)
+target_compile_definitions(atlas_stats PRIVATE SURFTEX_REPO_DATA="${PROJECT_SOURCE_DIR}/data")
 target_link_libraries(test_bake PRIVATE assimp::assimp)  # an independent reader of the files written
 # node (glTF validator) and headless Chromium (viewer page): skipped, with the reason, without them.
 surftex_test(test_web test_web.cpp)

@@ -319,9 +319,8 @@ TEST_P(AtlasOnData, ChartsDoNotOverlapAndMeetTheTargets) {
   // charts' footprints lie at least 2 empty texels.
   const std::vector<int> img = footprint(m, uvs, chart, o.texture_size, 1);
   EXPECT_EQ(std::count(img.begin(), img.end(), -2), 0) << GetParam();
-  // The target is 60 %: met on these meshes but the torus knot (0.53; its charts are
-  // long curved bands of the tube), docs/texture-maps.md.
-  EXPECT_GE(r.coverage, std::string(GetParam()) == "torus_knot.obj" ? 0.5 : 0.6) << GetParam();
+  // The target: 60 % (docs/texture-maps.md; the torus knot is the lowest, 0.62).
+  EXPECT_GE(r.coverage, 0.6) << GetParam();
   EXPECT_GE(r.density_min, 0.8) << GetParam();
   EXPECT_LE(r.density_max, 1.2) << GetParam();
   EXPECT_LE(r.l2_stretch, 1.1) << GetParam();

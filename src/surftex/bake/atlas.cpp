@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <queue>
 #include <string>
 
 #include "surftex/bake/atlas_detail.h"
@@ -62,15 +63,142 @@ double uv_area(const Chart& c) {
   return a;
 }
 
+/// UV area / the area of the convex hull of the chart's UVs (1 for a convex chart; a curved
+/// band, which wastes the room inside its bend, is far below).
+double convexity(const Chart& c) {
+  std::vector<P2> p = c.uv;
+  std::sort(p.begin(), p.end());
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+  if (p.size() < 3) return 1;
+  std::vector<P2> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {  // Andrew's monotone chain
+    while (k >= 2 && signed_area2(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && signed_area2(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  double hull = 0;
+  for (std::size_t i = 1; i + 1 < k - 1; ++i) hull += signed_area2(h[0], h[i], h[i + 1]) / 2;
+  return hull > 0 ? std::min(1.0, uv_area(c) / hull) : 1.0;
+}
+
+/// Splits a chart in two: the two faces farthest apart (a double sweep of Dijkstra over the
+/// face graph, edges weighted by centroid distances: for a curved band its two ends), then
+/// every face to the nearer of them (ties to the first). Fails (false) unless both halves are
+/// topological disks, as the flattening needs.
+class ChartSplitter {
+ public:
+  explicit ChartSplitter(const TriMesh& mesh)
+      : mesh_(mesh), conn_(mesh), mark_(mesh.faces.size(), 0), dist_(mesh.faces.size(), 0),
+        label_(mesh.faces.size(), 0), centre_(mesh.faces.size()), vmark_(mesh.positions.size(), 0),
+        vdeg_(mesh.positions.size(), 0), done_(mesh.faces.size(), 0) {
+    for (Index f = 0; f < mesh.num_faces(); ++f)
+      centre_[f] = (mesh.positions[mesh.faces[f][0]] + mesh.positions[mesh.faces[f][1]] + mesh.positions[mesh.faces[f][2]]) / 3.0;
+  }
+
+  bool split(const std::vector<Index>& faces, std::vector<Index>& a, std::vector<Index>& b) {
+    ++stamp_;
+    for (const Index f : faces) mark_[f] = stamp_;
+    const Index f1 = sweep({faces[0]});
+    const Index f2 = sweep({f1});
+    if (f1 == f2) return false;
+    sweep({f1, f2});
+    a.clear(), b.clear();
+    for (const Index f : faces) (label_[f] == 0 ? a : b).push_back(f);
+    return !a.empty() && !b.empty() && is_disk(a) && is_disk(b);
+  }
+
+ private:
+  /// Dijkstra from the seeds over the marked faces: dist_, label_ (the seed's index); returns
+  /// the farthest face (the lowest index among equals).
+  Index sweep(const std::vector<Index>& seeds) {
+    using Item = std::pair<double, std::pair<int, Index>>;  // (distance, (label, face)): deterministic order
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+    ++stamp_dist_;
+    for (std::size_t i = 0; i < seeds.size(); ++i) queue.push({0.0, {static_cast<int>(i), seeds[i]}});
+    Index far = seeds[0];
+    double far_d = -1;
+    while (!queue.empty()) {
+      const auto [d, lf] = queue.top();
+      queue.pop();
+      const Index f = lf.second;
+      if (done_[f] == stamp_dist_) continue;
+      done_[f] = stamp_dist_;
+      dist_[f] = d, label_[f] = lf.first;
+      if (d > far_d || (d == far_d && f < far)) far_d = d, far = f;
+      for (int i = 0; i < 3; ++i) {
+        const Index g = conn_.across(3 * f + i);
+        if (g != kNone && mark_[g] == stamp_ && done_[g] != stamp_dist_)
+          queue.push({d + distance(centre_[f], centre_[g]), {lf.first, g}});
+      }
+    }
+    return far;
+  }
+
+  /// Edge-connected, Euler characteristic V - E + F = 1, and two boundary edges at every
+  /// boundary vertex (no pinch): a disk.
+  bool is_disk(const std::vector<Index>& faces) {
+    ++stamp_;
+    for (const Index f : faces) mark_[f] = stamp_;
+    std::int64_t v = 0, e2 = 0;  // e2: twice the edges
+    std::vector<Index> touched;
+    for (const Index f : faces)
+      for (int i = 0; i < 3; ++i) {
+        const Index x = mesh_.faces[f][i];
+        if (!vmark_[x]) vmark_[x] = 1, ++v, touched.push_back(x);
+        const Index g = conn_.across(3 * f + i);
+        if (g != kNone && mark_[g] == stamp_) {
+          ++e2;
+        } else {
+          e2 += 2;
+          ++vdeg_[x], ++vdeg_[mesh_.faces[f][(i + 1) % 3]];
+        }
+      }
+    bool ok = v - e2 / 2 + static_cast<std::int64_t>(faces.size()) == 1;
+    for (const Index x : touched) ok = ok && (vdeg_[x] == 0 || vdeg_[x] == 2), vmark_[x] = 0, vdeg_[x] = 0;
+    if (!ok) return false;
+    // Connected: Dijkstra from the first face reaches all.
+    sweep({faces[0]});
+    for (const Index f : faces)
+      if (done_[f] != stamp_dist_) return false;
+    return true;
+  }
+
+  const TriMesh& mesh_;
+  Connectivity conn_;
+  std::vector<Index> mark_;
+  std::vector<double> dist_;
+  std::vector<int> label_;
+  std::vector<Vec3> centre_;
+  std::vector<char> vmark_;
+  std::vector<int> vdeg_;
+  std::vector<Index> done_;
+  Index stamp_ = 0, stamp_dist_ = 0;
+};
+
 struct Placement {
   int x = 0, y = 0;  // the profile's origin, in cells
   int turn = 0;      // quarter turns (counter-clockwise) applied to the chart
 };
 
-/// The chart turned by `turns` quarter turns counter-clockwise, back in [0, w] x [0, h].
+/// The chart turned by `turns` eighth turns counter-clockwise (odd ones about its bounding
+/// box's centre, even ones exactly: quarter turns), back in [0, w] x [0, h].
 Chart turned(const Chart& c, int turns) {
   Chart t = c;
-  for (int q = 0; q < turns; ++q) {
+  if (turns % 2) {
+    const double h = std::numbers::sqrt2 / 2;
+    double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+    for (P2& p : t.uv) {
+      p = {h * (p[0] - p[1]), h * (p[0] + p[1])};
+      for (int k = 0; k < 2; ++k) lo[k] = std::min(lo[k], p[k]), hi[k] = std::max(hi[k], p[k]);
+    }
+    for (P2& p : t.uv) p = {p[0] - lo[0], p[1] - lo[1]};
+    t.width = hi[0] - lo[0], t.height = hi[1] - lo[1];
+  }
+  for (int q = 0; q < turns / 2; ++q) {
     for (P2& p : t.uv) p = {t.height - p[1], p[0]};
     std::swap(t.width, t.height);
   }
@@ -117,28 +245,41 @@ Mask chart_mask(const Chart& c, double k, double cell, double reach) {
   return m;
 }
 
-/// Bottom-left-fill packing on an occupancy bitmap (the footprints' exact shapes, so charts
-/// nest into each other's concavities and holes, which a horizon cannot): charts, largest
-/// footprint first (or longest side first: by_length), each at the lowest row, then the leftmost column, where its footprint
-/// (any of four quarter turns) meets no occupied cell. False when one does not fit.
-/// The four quarter turns' footprints of every chart; false when one is wider than the grid.
+constexpr int kTurns = 4;  // orientations tried per chart (8, eighth turns, gained nothing measurable)
+using Masks = std::array<Mask, kTurns>;
+
+/// The kTurns turns' footprints of every chart; false when one is wider than the grid.
 bool chart_masks(const std::vector<Chart>& charts, double k, double cell, double reach, int grid,
-                 std::vector<std::array<Mask, 4>>& masks) {
+                 std::vector<Masks>& masks) {
   masks.assign(charts.size(), {});
   for (std::size_t i = 0; i < charts.size(); ++i)
-    for (int q = 0; q < 4; ++q) {
-      masks[i][q] = chart_mask(q == 0 ? charts[i] : turned(charts[i], q), k, cell, reach);
+    for (int q = 0; q < kTurns; ++q) {
+      masks[i][q] = chart_mask(q == 0 ? charts[i] : turned(charts[i], 8 / kTurns * q), k, cell, reach);
       if (masks[i][q].width > grid || masks[i][q].height > grid) return false;
     }
   return true;
 }
 
-bool bitmap_pack(const std::vector<std::array<Mask, 4>>& masks, int grid, bool by_length, std::vector<Placement>& place) {
+/// The orders bitmap_pack sorts the charts by (largest first): footprint cells, longest side,
+/// bounding box area, shortest side, half perimeter. The first that packs is taken.
+constexpr int kOrders[] = {0, 1, 2, 3, 4};
+
+/// Bottom-left-fill packing on an occupancy bitmap (the footprints' exact shapes, so charts
+/// nest into each other's concavities and holes, which a horizon cannot): charts, largest
+/// first by `order` (kOrders), each at the lowest row, then the leftmost column, where its
+/// footprint (any of four quarter turns) meets no occupied cell. False when one does not fit.
+bool bitmap_pack(const std::vector<Masks>& masks, int grid, int mode, std::vector<Placement>& place) {
   std::vector<std::size_t> order(masks.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   const auto key = [&](std::size_t i) {
     const Mask& m = masks[i][0];
-    return by_length ? static_cast<std::int64_t>(std::max(m.width, m.height)) : m.cells;
+    switch (mode) {
+      case 1: return static_cast<std::int64_t>(std::max(m.width, m.height));
+      case 2: return static_cast<std::int64_t>(m.width) * m.height;
+      case 3: return static_cast<std::int64_t>(std::min(m.width, m.height));
+      case 4: return static_cast<std::int64_t>(m.width + m.height);
+      default: return m.cells;
+    }
   };
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return key(a) > key(b); });
   const int gw = (grid + 63) / 64 + 1;  // one spare word: shifted masks spill into it
@@ -153,35 +294,62 @@ bool bitmap_pack(const std::vector<std::array<Mask, 4>>& masks, int grid, bool b
       if (sh) out[j + 1] |= w >> (64 - sh);
     }
   };
-  const auto fits = [&](const Mask& m, int x, int y) {
+  // 0 when the footprint fits at (x, y); otherwise how far right it must move at least before
+  // it can: at the first collision (row r, occupied cell c, footprint bit p = c - x) the
+  // footprint's run of set bits of row r through p, [p - d + 1, ...], keeps meeting the
+  // occupied run [c, c1] of that row until its left end passes c1: the skip is c1 - c + d.
+  // Skipping by it visits every x that can fit: the same places as trying each x, faster.
+  const auto probe = [&](const Mask& m, int x, int y) -> int {
     const int w0 = x / 64, sh = x % 64;
     for (int r = 0; r < m.height; ++r) {
       const std::uint64_t* o = &occ[static_cast<std::size_t>(y + r) * gw + w0];
       const std::uint64_t* b = &m.bits[static_cast<std::size_t>(r) * m.words];
       std::uint64_t carry = 0;
-      for (int j = 0; j < m.words; ++j) {
-        const std::uint64_t v = (b[j] << sh) | carry;
-        if (v & o[j]) return false;
-        carry = sh ? b[j] >> (64 - sh) : 0;
+      for (int j = 0; j <= m.words; ++j) {
+        const std::uint64_t v = j < m.words ? (b[j] << sh) | carry : carry;
+        const std::uint64_t hit = v & o[j];
+        if (hit) {
+          const int c = (w0 + j) * 64 + 63 - std::countl_zero(hit);
+          // The occupied run from c on: the footprint's run must pass all of it.
+          const std::uint64_t* orow = &occ[static_cast<std::size_t>(y + r) * gw];
+          int d = 0;
+          for (int q = c; q < grid;) {
+            const int ones = std::countr_one(orow[q / 64] >> (q % 64));
+            d += ones, q += ones;
+            if (ones == 0 || q % 64) break;
+          }
+          d -= 1;  // c itself is counted below
+          int p = c - x;
+          while (p >= 0) {
+            const int bit = p % 64;
+            const int ones = std::countl_one(b[p / 64] << (63 - bit));  // bits bit, bit - 1, ... set
+            d += ones, p -= ones;
+            if (ones < bit + 1) break;
+          }
+          return d;
+        }
+        if (j < m.words) carry = sh ? b[j] >> (64 - sh) : 0;
       }
-      if (carry & o[m.words]) return false;
     }
-    return true;
+    return 0;
   };
   place.assign(masks.size(), {});
   for (const std::size_t i : order) {
     int best_y = grid, best_x = grid, best_q = -1;
-    for (int q = 0; q < 4; ++q) {
+    for (int q = 0; q < kTurns; ++q) {
       const Mask& m = masks[i][q];
       for (int y = 0; y + m.height <= grid && y <= best_y; ++y) {
         int x = grid;
         for (int r = 0; r < m.height; ++r) x = std::min(x, first_free[y + r]);
         bool found = false;
-        for (x = std::max(0, x - m.width); x + m.width <= grid; ++x)
-          if (fits(m, x, y)) {
+        for (x = std::max(0, x - m.width); x + m.width <= grid;) {
+          const int d = probe(m, x, y);
+          if (d == 0) {
             found = true;
             break;
           }
+          x += d;
+        }
         if (found) {
           if (y < best_y || (y == best_y && x < best_x)) best_y = y, best_x = x, best_q = q;
           break;
@@ -202,6 +370,74 @@ bool bitmap_pack(const std::vector<std::array<Mask, 4>>& masks, int grid, bool b
   return true;
 }
 
+/// Chart boundary smoothing. Region growing on a regular grid leaves teeth: single faces, or
+/// strips one face wide, that stick out of one chart into another, each with its own gutter in
+/// the atlas. A face with two of its edges on another chart B moves to B while its normal is
+/// within the cone of B's mean normal and both charts stay disks: B takes it along two edges
+/// (which keeps a disk a disk), and its own chart A loses it only as an ear (one edge on A,
+/// its third vertex on no other face of A) or when it is all of A. Repeated until nothing
+/// moves (at most 8 sweeps); empty charts are dropped and the ids renumbered in order of
+/// their first face.
+void smooth_chart_boundaries(const TriMesh& mesh, const Connectivity& conn, const std::vector<Vec3>& normal,
+                             const std::vector<double>& area, double cos_max, std::vector<Index>& chart, Index& charts) {
+  const Index nf = mesh.num_faces();
+  std::vector<Vec3> mean(charts, Vec3{});
+  std::vector<Index> size(charts, 0);
+  for (Index f = 0; f < nf; ++f) mean[chart[f]] += normal[f] * area[f], ++size[chart[f]];
+  // Faces around each vertex (CSR).
+  std::vector<Index> start(mesh.positions.size() + 1, 0), around(3 * static_cast<std::size_t>(nf));
+  for (const auto& t : mesh.faces)
+    for (const Index v : t) ++start[v + 1];
+  for (std::size_t v = 0; v + 1 < start.size(); ++v) start[v + 1] += start[v];
+  {
+    std::vector<Index> fill(start.begin(), start.end() - 1);
+    for (Index f = 0; f < nf; ++f)
+      for (const Index v : mesh.faces[f]) around[fill[v]++] = f;
+  }
+  for (int sweep = 0; sweep < 8; ++sweep) {
+    bool moved = false;
+    for (Index f = 0; f < nf; ++f) {
+      const Index a = chart[f];
+      Index nb[3];
+      int in_a = 0, edge_a = -1;
+      for (int i = 0; i < 3; ++i) {
+        nb[i] = conn.across(3 * f + i);
+        nb[i] = nb[i] == kNone ? kNone : chart[nb[i]];
+        if (nb[i] == a) ++in_a, edge_a = i;
+      }
+      if (in_a > 1) continue;
+      Index b = kNone;
+      for (int i = 0; i < 3 && b == kNone; ++i)
+        for (int j = i + 1; j < 3; ++j)
+          if (nb[i] != kNone && nb[i] != a && nb[i] == nb[j]) b = nb[i];
+      // Exactly two: a face with all three edges on B would close B (a small closed part).
+      if (b == kNone || (nb[0] == b) + (nb[1] == b) + (nb[2] == b) != 2) continue;
+      const Vec3 m = normalized(mean[b]);
+      if (normal[f] != Vec3{} && m != Vec3{} && dot(normal[f], m) < cos_max) continue;
+      if (in_a == 1) {
+        const Index u = mesh.faces[f][(edge_a + 2) % 3];  // the corner off the edge on A
+        bool ear = true;
+        for (Index k = start[u]; k < start[u + 1] && ear; ++k) ear = around[k] == f || chart[around[k]] != a;
+        if (!ear) continue;
+      } else if (size[a] != 1) {
+        continue;
+      }
+      chart[f] = b;
+      mean[a] -= normal[f] * area[f], --size[a];
+      mean[b] += normal[f] * area[f], ++size[b];
+      moved = true;
+    }
+    if (!moved) break;
+  }
+  std::vector<Index> id(charts, kNone);
+  Index next = 0;
+  for (Index f = 0; f < nf; ++f) {
+    if (id[chart[f]] == kNone) id[chart[f]] = next++;
+    chart[f] = id[chart[f]];
+  }
+  charts = next;
+}
+
 }  // namespace
 
 std::vector<Index> segment_charts(const TriMesh& mesh, double max_normal_angle_deg, Index* count) {
@@ -215,7 +451,8 @@ std::vector<Index> segment_charts(const TriMesh& mesh, double max_normal_angle_d
   for (Index f = 0; f < nf; ++f) normal[f] = face_normal(mesh, f), area[f] = face_area(mesh, f);
   std::vector<Index> chart(nf, kNone), vertex_chart(mesh.positions.size(), kNone);
   Index charts = 0;
-  std::vector<Index> queue;
+  using Item = std::pair<double, Index>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
   for (Index seed = 0; seed < nf; ++seed) {
     if (chart[seed] != kNone) continue;
     const Index c = charts++;
@@ -223,16 +460,18 @@ std::vector<Index> segment_charts(const TriMesh& mesh, double max_normal_angle_d
     auto join = [&](Index f) {
       chart[f] = c;
       mean += normal[f] * area[f];
+      const Vec3 m = normalized(mean);
       for (int i = 0; i < 3; ++i) {
         vertex_chart[mesh.faces[f][i]] = c;
         const Index g = conn.across(3 * f + i);
-        if (g != kNone && chart[g] == kNone) queue.push_back(g);
+        if (g != kNone && chart[g] == kNone) queue.push({1 - dot(normal[g], m), g});
       }
     };
-    queue.clear();
+    while (!queue.empty()) queue.pop();
     join(seed);
-    for (std::size_t q = 0; q < queue.size(); ++q) {
-      const Index g = queue[q];
+    while (!queue.empty()) {
+      const Index g = queue.top().second;
+      queue.pop();
       if (chart[g] != kNone) continue;
       const Vec3 m = normalized(mean);
       if (normal[g] != Vec3{} && m != Vec3{} && dot(normal[g], m) < cos_max) continue;
@@ -254,6 +493,7 @@ std::vector<Index> segment_charts(const TriMesh& mesh, double max_normal_angle_d
       if (ok) join(g);
     }
   }
+  smooth_chart_boundaries(mesh, conn, normal, area, cos_max, chart, charts);
   if (count) *count = charts;
   return chart;
 }
@@ -265,15 +505,16 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   if (options.texture_size < 16) throw InvalidArgument("make_atlas: texture_size must be at least 16");
   if (options.gutter_texels < 0) throw InvalidArgument("make_atlas: gutter_texels must be >= 0");
   Index nc = 0;
-  const std::vector<Index> chart_id = segment_charts(mesh, options.max_normal_angle_deg, &nc);
+  std::vector<Index> chart_id = segment_charts(mesh, options.max_normal_angle_deg, &nc);
   AtlasReport rep;
-  rep.charts = nc;
 
-  // 2. Flatten each chart.
-  std::vector<Chart> charts(nc);
-  for (Index f = 0; f < mesh.num_faces(); ++f) charts[chart_id[f]].faces.push_back(f);
+  // 2. Flatten each chart; split those far from convex (2b) and flatten the halves.
+  std::vector<Chart> work(nc), charts;
+  for (Index f = 0; f < mesh.num_faces(); ++f) work[chart_id[f]].faces.push_back(f);
   std::vector<Index> local_of(mesh.positions.size(), kNone);
-  for (Chart& c : charts) {
+  ChartSplitter splitter(mesh);
+  for (std::size_t w = 0; w < work.size(); ++w) {
+    Chart c = std::move(work[w]);
     TriMesh sub;
     for (const Index f : c.faces) {
       std::array<Index, 3> t;
@@ -333,7 +574,24 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
     for (P2& p : c.uv) p = {p[0] - lo[0], p[1] - lo[1]};
     c.width = hi[0] - lo[0];
     c.height = hi[1] - lo[1];
+    std::vector<Index> a, b;
+    if (static_cast<Index>(c.faces.size()) >= options.split_min_faces && convexity(c) < options.split_below_convexity &&
+        splitter.split(c.faces, a, b)) {
+      ++rep.split_charts;
+      work.push_back({});
+      work.back().faces = std::move(a);
+      work.push_back({});
+      work.back().faces = std::move(b);
+      continue;
+    }
+    charts.push_back(std::move(c));
   }
+  // Charts in order of their first face; chart_id follows.
+  std::sort(charts.begin(), charts.end(), [](const Chart& x, const Chart& y) { return x.faces[0] < y.faces[0]; });
+  nc = static_cast<Index>(charts.size());
+  rep.charts = nc;
+  for (Index ci = 0; ci < nc; ++ci)
+    for (const Index f : charts[ci].faces) chart_id[f] = ci;
 
   // 3. Pack at the largest density that fits. A chart's padded footprint is the set of cells
   // whose centre is within `reach` of it; disjoint footprints keep two charts' triangles at
@@ -351,11 +609,11 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   // most layouts fit at a quarter of it (lo_k), so 10 steps from there give k within 0.05 %.
   double hi_k = n / std::sqrt(std::max(total3, 1e-300)), lo_k = 0.5 * hi_k;
   std::vector<Placement> place, best_place;
-  // Either order of the charts may pack tighter: the second is tried where the first fails.
-  std::vector<std::array<Mask, 4>> masks;
+  // Any order of the charts may pack tighter: the next is tried where one fails.
+  std::vector<Masks> masks;
   const auto pack = [&](double k) {
     return chart_masks(charts, k, cell, reach, grid, masks) &&
-           (bitmap_pack(masks, grid, false, place) || bitmap_pack(masks, grid, true, place));
+           std::any_of(std::begin(kOrders), std::end(kOrders), [&](int order) { return bitmap_pack(masks, grid, order, place); });
   };
   if (pack(lo_k)) best_place = place;
   else hi_k = lo_k, lo_k = 0;  // many tiny charts (gutters dominate): search the whole range
@@ -370,19 +628,28 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
                           " texture with their gutters; use a larger --texture-size");
   const double k = lo_k;
   const int r = static_cast<int>(std::ceil(reach));
-  CornerUVs uvs(mesh.faces.size());
+  std::vector<std::array<P2, 3>> texel(mesh.faces.size());
+  double lo = INFINITY, hi = -INFINITY;
   for (std::size_t ci = 0; ci < charts.size(); ++ci) {
     const Placement& b = best_place[ci];
-    const Chart c = turned(charts[ci], b.turn);
+    const Chart c = turned(charts[ci], 8 / kTurns * b.turn);
     for (std::size_t j = 0; j < c.faces.size(); ++j)
       for (int i = 0; i < 3; ++i) {
         const P2& p = c.uv[c.local[j][i]];
         // Cells and the chart both have y up, as v does.
-        const double tx = (b.x + r) * cell + p[0] * k;
-        const double ty = (b.y + r) * cell + p[1] * k;
-        uvs[c.faces[j]][i] = {static_cast<float>(tx / n), static_cast<float>(ty / n)};
+        const P2 t = {(b.x + r) * cell + p[0] * k, (b.y + r) * cell + p[1] * k};
+        texel[c.faces[j]][i] = t;
+        lo = std::min({lo, t[0], t[1]}), hi = std::max({hi, t[0], t[1]});
       }
   }
+  // The layout scaled about its lower corner until it reaches as close to the far edges as it
+  // is to the near ones: a uniform scale s >= 1 only widens the gaps between charts, and the
+  // bisection's last failure often leaves the top rows empty.
+  const double s = hi > lo ? std::max(1.0, (n - 2 * lo) / (hi - lo)) : 1.0;
+  CornerUVs uvs(mesh.faces.size());
+  for (std::size_t f = 0; f < texel.size(); ++f)
+    for (int i = 0; i < 3; ++i)
+      uvs[f][i] = {static_cast<float>((lo + (texel[f][i][0] - lo) * s) / n), static_cast<float>((lo + (texel[f][i][1] - lo) * s) / n)};
 
   // Report.
   double cover = 0, dsum = 0;

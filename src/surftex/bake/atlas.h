@@ -1,22 +1,28 @@
 // A texture atlas for a mesh without UVs: charts, each flattened, packed into one square.
 //
 //  1. Charts by normal-cone region growing: from the lowest-numbered free face, faces join
-//     across edges (breadth first) while their normal stays within max_normal_angle_deg of the
-//     chart's area-weighted mean normal, and only where the chart stays a topological disk (a
-//     face joins along one edge with a new third vertex, or along two edges), which is what
-//     the flattening needs. A nearly flat chart flattens with little stretch.
+//     across edges, the one closest in normal to the chart's area-weighted mean first (a
+//     priority queue), while their normal stays within max_normal_angle_deg of that mean,
+//     and only where the chart stays a topological disk (a face joins along one edge with a
+//     new third vertex, or along two edges), which is what the flattening needs. A nearly
+//     flat chart flattens with little stretch. Then the boundaries are smoothed: a face with
+//     two edges on another chart moves there (within that chart's cone, both staying disks).
 //  2. Each chart is flattened with CGAL's LSCM (Levy et al., "Least squares conformal maps
 //     for automatic texture atlas generation", SIGGRAPH 2002; CGAL Surface_mesh_
 //     parameterization), falling back to the orthographic projection on its mean-normal
 //     plane when LSCM fails or folds a triangle, and scaled so that its 2-D area equals its
-//     3-D area: every chart gets the same texel density.
+//     3-D area: every chart gets the same texel density. A chart far from convex (UV area
+//     below split_below_convexity of its convex hull's: a curved band, as on a tube, whose
+//     bend no other chart fills) is split in two between its two farthest faces (geodesic
+//     Voronoi on the face graph) and the halves flattened again, recursively.
 //  3. Each chart is turned to its smallest bounding box (5-degree steps); the charts' padded
 //     footprints (the cells of a grid of at most 512 x 512 whose centres lie close enough to
 //     the chart that two disjoint footprints keep the charts gutter_texels apart) are packed
 //     bottom-left-fill on an occupancy bitmap, largest footprint first, each at the lowest
 //     then leftmost place where one of its four quarter turns meets no occupied cell (charts
-//     nest into each other's concavities), with the longest side first as a second order
-//     where the first fails; the common scale is the largest that fits (bisection).
+//     nest into each other's concavities), with other orders (longest side, box area,
+//     shortest side, half perimeter) where the first fails; the common scale is the largest
+//     that fits (bisection), and the layout is then scaled up uniformly to fill the square.
 //
 // The quality measure is Sander et al.'s L2 stretch ("Texture mapping progressive meshes",
 // SIGGRAPH 2001, section 3), normalised so that 1 is an isometry up to one global scale.
@@ -34,11 +40,14 @@ struct AtlasOptions {
   int texture_size = 1024;           ///< the texture the atlas is made for (gutters are in its texels)
   int gutter_texels = 2;             ///< empty texels at least between two charts' footprints
   double max_normal_angle_deg = 40;  ///< the normal cone of a chart (half angle)
+  double split_below_convexity = 0.7;  ///< charts whose UV area / hull area is lower are split
+  Index split_min_faces = 16;          ///< charts with fewer faces are never split
 };
 
 struct AtlasReport {
   Index charts = 0;
   Index projected_charts = 0;   ///< flattened by projection (LSCM failed or folded)
+  Index split_charts = 0;       ///< charts split in two for being far from convex
   double coverage = 0;          ///< the charts' UV area / the unit square
   double l2_stretch = 0;        ///< l2_stretch() of the result
   double density_min = 0, density_max = 0;  ///< per chart sqrt(UV area / 3-D area), / their mean
