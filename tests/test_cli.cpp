@@ -1,6 +1,8 @@
 // The command-line tool end to end: good runs, determinism, and every kind of bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -182,6 +184,29 @@ TEST(Cli, TexturedOutputsKeepTheInputMeshAndItsUvs) {
   EXPECT_EQ(j2["texture"]["uv_source"], "atlas");
   EXPECT_EQ(j2["texture"]["size"], 256);  // the default for 3000 finest faces
   EXPECT_GT(j2["texture"]["atlas"]["charts"].get<int>(), 1);
+}
+
+TEST(Cli, MirroredUvIslandsWarnAndOnePointWins) {
+  // The UV sphere with its u folded at 0.5 (u -> min(u, 1 - u)): the two halves of the
+  // sphere are mirrored onto one island. The run succeeds, counts the texels claimed twice
+  // and says on stderr what happens to them (issue 20, item 2).
+  test::TempDir d;
+  test::UvSphere s = test::uv_sphere(16, 32, 0.0f, 1.0f, 0.0f, 1.0f);
+  for (auto& f : s.uvs)
+    for (UV& uv : f) uv[0] = std::min(uv[0], 1.0f - uv[0]);
+  const std::string in = test::write_uv_sphere_obj(d.file("mirrored.obj"), s);
+  const std::string js = d.file("m.json");
+  const Outcome o = run("synth --sample " + quote(kSample) + " --mesh " + quote(in) +
+                            " --faces 3000 --levels 2 --texture-size 128 --out " + quote(d.file("m.glb")) + " --stats " +
+                            quote(js),
+                        d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.err.find("overlapping or mirrored islands"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("lowest-numbered face"), std::string::npos) << o.err;
+  const auto j = nlohmann::json::parse(test::read_file(js));
+  EXPECT_EQ(j["texture"]["uv_source"], "input");
+  // About half of the island's texels: every texel of the folded island but its seams.
+  EXPECT_GT(j["texture"]["texels_overlapping"].get<std::int64_t>(), j["texture"]["texels_covered"].get<std::int64_t>() / 3);
 }
 
 TEST(Cli, BadInputIsRefusedCleanly) {
