@@ -336,6 +336,47 @@ INSTANTIATE_TEST_SUITE_P(Meshes, AtlasOnData,
                          ::testing::Values("bunny.obj", "sphere.obj", "torus_knot.obj", "elephant.obj", "mech_holes.obj",
                                            "teapot_unclean.obj"));
 
+TEST(Atlas, CurvedBandIsSplitIntoDisksThatDoNotOverlap) {
+  // A flat ring, 300 degrees of it: one chart by its normal, but a C shape whose hull it fills
+  // to a fraction only, so it is split (step 3 of bake/atlas.h); the halves pack apart. A
+  // tetrahedron (a closed part: every chart a disk, none may take all four faces) as well.
+  TriMesh ring;
+  const int segs = 60;
+  for (int j = 0; j <= segs; ++j) {
+    const double a = 300.0 / segs * j * std::numbers::pi / 180;
+    ring.positions.push_back({std::cos(a), std::sin(a), 0});
+    ring.positions.push_back({0.8 * std::cos(a), 0.8 * std::sin(a), 0});
+  }
+  for (Index j = 0; j < segs; ++j) {
+    ring.faces.push_back({2 * j, 2 * j + 2, 2 * j + 1});
+    ring.faces.push_back({2 * j + 1, 2 * j + 2, 2 * j + 3});
+  }
+  TriMesh tet;
+  tet.positions = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+  tet.faces = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  for (const TriMesh* m : {&ring, &tet}) {
+    AtlasOptions o;
+    o.texture_size = 256;
+    AtlasReport r;
+    std::vector<Index> chart;
+    const CornerUVs uvs = make_atlas(*m, o, &r, &chart);
+    const std::vector<int> img = footprint(*m, uvs, chart, o.texture_size, 1);
+    EXPECT_EQ(std::count(img.begin(), img.end(), -2), 0);
+    EXPECT_LE(r.l2_stretch, 1.1);
+    EXPECT_GE(r.density_min, 0.8);
+    EXPECT_LE(r.density_max, 1.2);
+    std::printf("[ atlas    ] %s: %d charts (%d splits), coverage %.3f, L2 stretch %.4f\n", m == &ring ? "ring" : "tetrahedron",
+                r.charts, r.split_charts, r.coverage, r.l2_stretch);
+    if (m == &ring) {
+      EXPECT_GE(r.split_charts, 1);
+      EXPECT_GE(r.charts, 2);
+      EXPECT_GE(r.coverage, 0.3);
+    } else {
+      EXPECT_GE(r.charts, 2);
+    }
+  }
+}
+
 TEST(Atlas, StretchOfAnIsometryIsOne) {
   TriMesh sq;
   sq.positions = {{0, 0, 0}, {2, 0, 0}, {2, 2, 0}, {0, 2, 0}};
