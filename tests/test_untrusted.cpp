@@ -485,7 +485,7 @@ TEST(InputLimits, MeshHeadersClaimingHugeCountsAreRefused) {
                          R"({"componentType":5125,"count":6442450944,"type":"SCALAR"}]})";
   write_all(d.file("huge.gltf"), glb_json);
   // Each claims more than the limit.
-  EXPECT_NE(what_of(d.file("huge.ply")).find("claims " + faces + " faces, over the limit of 10000000"), std::string::npos)
+  EXPECT_NE(what_of(d.file("huge.ply")).find("claims " + faces + " faces, over the limit of 5000000"), std::string::npos)
       << what_of(d.file("huge.ply"));
   EXPECT_NE(what_of(d.file("huge.ply")).find("--max-faces-in"), std::string::npos);
   EXPECT_NE(what_of(d.file("huge.off")).find("claims 2000000000 faces, over the limit"), std::string::npos)

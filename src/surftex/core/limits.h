@@ -57,8 +57,11 @@ struct InputLimits {
   /// default, 2^18 = 512 x 512, keeps a synthesis under 2 GiB. CLI: --max-sample-pixels.
   std::int64_t max_sample_pixels = std::int64_t(1) << 18;
   /// Faces of a mesh file, after fan triangulation (vertices may number 3x as many, as in an
-  /// unwelded STL). CLI: --max-faces-in.
-  std::int64_t max_faces = 10'000'000;
+  /// unwelded STL). CLI: --max-faces-in. The default keeps a run under 2 GiB on any file of
+  /// 100 MB or less (docs/security.md): a 95 MB binary PLY of 5M faces peaks at 1.5 GiB in
+  /// `synth`, an OBJ of 5M faces (assimp holds ~280 bytes per face) at 1.4 GB when read, one
+  /// of 9.9M faces at 2.8 GB.
+  std::int64_t max_faces = 5'000'000;
   /// Decoded bytes of one data: URI inside a glTF (JSON text is parsed whole; larger buffers
   /// belong in a .glb or an external .bin). Not a CLI flag.
   std::int64_t max_data_uri_bytes = std::int64_t(16) << 20;
