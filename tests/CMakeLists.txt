@@ -46,6 +46,7 @@ surftex_test(test_remesh test_remesh.cpp)
 target_link_libraries(test_remesh PRIVATE nlohmann_json::nlohmann_json)
 surftex_test(test_search test_search.cpp)
 surftex_test(test_coherence test_coherence.cpp)
+surftex_test(test_appearance test_appearance.cpp)
 surftex_test(test_golden test_golden.cpp)
 # Includes follow the room table of docs/architecture.md (cmake/check_layering.cmake).
 add_test(NAME layering COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR} -P ${PROJECT_SOURCE_DIR}/cmake/check_layering.cmake)

@@ -117,7 +117,9 @@ int main(int argc, char** argv) {
   o_faces->excludes(o_scale);
   synth->add_option("--levels", job.levels, "pyramid levels K")->capture_default_str();
   synth->add_option("--seed", job.synthesis.seed, "random seed (same seed, same output)")->capture_default_str();
-  synth->add_option("--method", method, "paper")->capture_default_str();
+  synth->add_option("--method", method,
+                    "paper, greedy, no-replacement, random-init, wei-levoy, triplanar or appearance")
+      ->capture_default_str();
   synth->add_option("--search", search, "nearest-neighbour search: exact, brute (reference) or approx")->capture_default_str();
   synth->add_option("--approx-from", job.synthesis.coherent_from_level,
                     "--search approx: levels from this one on choose among coherent candidates only")
@@ -129,6 +131,10 @@ int main(int argc, char** argv) {
   synth->add_option("--coherence-slope", job.synthesis.coherence_slope,
                     "kappa at level k is kappa 2^(slope (k - K + 1)): 1 halves it per coarser level, 0 keeps it, -1 doubles it")
       ->capture_default_str();
+  synth->add_option("--appearance-dims", job.synthesis.appearance.dims,
+                    "--method appearance: appearance coordinates per face (3, 6, ..., 24)")->capture_default_str();
+  synth->add_option("--appearance-weight", job.synthesis.appearance.weight,
+                    "--method appearance: weight of the appearance part against the colours")->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
   std::string direction;

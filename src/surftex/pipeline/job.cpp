@@ -187,7 +187,8 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     Analysis a;
     a.ex = std::make_unique<Exemplar>(sample, eo);
     if (job.synthesis.method != Method::kTriplanar)  // (triplanar mapping searches nothing)
-      a.searches = prepare_searches(*a.ex, job.synthesis.search, job.synthesis.direction.enabled());
+      a.searches = prepare_searches(*a.ex, job.synthesis.search, job.synthesis.direction.enabled(),
+                                    job.synthesis.method == Method::kAppearance ? &job.synthesis.appearance : nullptr);
     a.seconds = seconds_since(t);
     return a;
   });

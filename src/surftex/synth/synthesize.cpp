@@ -17,7 +17,8 @@ namespace {
 const std::vector<std::pair<Method, std::string>>& method_table() {
   static const std::vector<std::pair<Method, std::string>> t = {
       {Method::kPaper, "paper"},           {Method::kGreedy, "greedy"},       {Method::kNoReplacement, "no-replacement"},
-      {Method::kRandomInit, "random-init"}, {Method::kWeiLevoy, "wei-levoy"}, {Method::kTriplanar, "triplanar"}};
+      {Method::kRandomInit, "random-init"}, {Method::kWeiLevoy, "wei-levoy"}, {Method::kTriplanar, "triplanar"},
+      {Method::kAppearance, "appearance"}};
   return t;
 }
 }  // namespace
@@ -160,7 +161,9 @@ std::vector<double> method_penalty(const SynthesisOptions& opt) {
   }
 }
 
-bool uses_laplacian(Method m) { return m == Method::kPaper || m == Method::kGreedy || m == Method::kNoReplacement; }
+bool uses_laplacian(Method m) {
+  return m == Method::kPaper || m == Method::kGreedy || m == Method::kNoReplacement || m == Method::kAppearance;
+}
 
 // Random analysis values of level k: any face of either grid (recorded as the faces' sources).
 void random_init(const Exemplar& ex, int k, Rng& rng, FaceSignal& G, std::vector<Source>& src, Index nf) {
@@ -230,13 +233,19 @@ SynthesisResult triplanar(const Exemplar& ex, const FaceHierarchy& target, const
 
 }  // namespace
 
-PreparedSearches prepare_searches(const Exemplar& ex, SearchKind kind, bool oriented) {
+PreparedSearches prepare_searches(const Exemplar& ex, SearchKind kind, bool oriented, const AppearanceOptions* appearance) {
   PreparedSearches p;
   p.exemplar = &ex;
   p.kind = kind;
   for (int k = 0; k < ex.num_levels(); ++k) {
-    if (oriented) p.oriented.push_back(std::make_unique<OrientedCandidates>(ex, k, kind));
-    else p.level.push_back(make_search(kind, ex.candidates(k)));
+    if (oriented) {
+      p.oriented.push_back(std::make_unique<OrientedCandidates>(ex, k, kind));
+    } else if (appearance) {
+      p.appearance.push_back(std::make_unique<AppearanceSpace>(ex, k, *appearance));
+      p.level.push_back(make_search(kind, p.appearance.back()->candidates()));
+    } else {
+      p.level.push_back(make_search(kind, ex.candidates(k)));
+    }
   }
   return p;
 }
@@ -260,9 +269,12 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     throw InvalidArgument("the sample has " + std::to_string(ex.num_levels()) + " levels and the surface " +
                           std::to_string(K) + ": they must agree");
   const bool oriented = opt.direction.enabled();
+  const bool appearance = opt.method == Method::kAppearance;
   if (prepared && (prepared->exemplar != &ex || prepared->kind != opt.search ||
-                   (oriented ? prepared->oriented.size() : prepared->level.size()) != static_cast<std::size_t>(K)))
-    throw InvalidArgument("the prepared searches belong to another sample or search kind");
+                   (oriented ? prepared->oriented.size() : prepared->level.size()) != static_cast<std::size_t>(K) ||
+                   prepared->appearance.size() != (appearance ? static_cast<std::size_t>(K) : 0u) ||
+                   (appearance && !(prepared->appearance[0]->options() == opt.appearance))))
+    throw InvalidArgument("the prepared searches belong to another sample, search kind or method");
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
@@ -273,7 +285,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
   DirectionField field;
   if (oriented) {
-    if (opt.method == Method::kTriplanar || opt.method == Method::kWeiLevoy || opt.method == Method::kNoReplacement)
+    if (opt.method == Method::kTriplanar || opt.method == Method::kWeiLevoy || opt.method == Method::kNoReplacement ||
+        appearance)
       throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(opt.method) + ")");
     if (!(opt.orientation_slack_deg >= 0)) throw InvalidArgument("the orientation slack must be >= 0 degrees");
     field = compute_direction_field(target, opt.direction);
@@ -315,6 +328,12 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     }
 
     const Neighbourhoods N = build_neighbourhoods(level.conn, nf, ex.neighbourhood_sizes()[k]);
+    // Method::kAppearance: the level's appearance space, whose candidates replace the level's.
+    std::unique_ptr<AppearanceSpace> own_app;
+    const AppearanceSpace* app = nullptr;
+    if (appearance)
+      app = prepared ? prepared->appearance[k].get() : (own_app = std::make_unique<AppearanceSpace>(ex, k, opt.appearance)).get();
+    const CandidateSet& level_cands = app ? app->candidates() : ex.candidates(k);
     LevelRecord& rec = R.levels[k];
     if (opt.keep_choices) rec.choice.assign(nf, -1);
 
@@ -345,7 +364,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       two = two_level_candidates(ex, k, build_neighbourhoods(al.conn, al.num_faces(), 12));
       passes = {{&two, true}, {&ex.candidates(k), false}};
     } else {
-      for (int p = 0; p < opt.passes; ++p) passes.push_back({osearch ? &osearch->candidates() : &ex.candidates(k), false});
+      for (int p = 0; p < opt.passes; ++p) passes.push_back({osearch ? &osearch->candidates() : &level_cands, false});
     }
     const int np = static_cast<int>(passes.size());
     // The search structure of the level's own candidates: the prepared one if given, else one
@@ -358,7 +377,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       NeighbourSearch* search = nullptr;
       if (osearch) {
         search = osearch.get();
-      } else if (&C != &ex.candidates(k)) {
+      } else if (&C != &level_cands) {
         pass_search = make_search(opt.search, C);
         search = pass_search.get();
       } else if (prepared) {
@@ -392,6 +411,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       }
       if (passes[pi].two_level)
         mp.build_query = [&](Index f, Query& q) { build_two_level_query(N, N12, G, R.G[k - 1], f, q); };
+      else if (app)
+        mp.build_query = [&](Index f, Query& q) { app->build_query(N, G, src, f, q); };
       else
         mp.build_query = [&](Index f, Query& q) {
           build_query(N, G, f, q);

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "surftex/exemplar/exemplar.h"
+#include "surftex/synth/appearance.h"
 #include "surftex/synth/direction_field.h"
 #include "surftex/synth/oriented_search.h"
 #include "surftex/synth/search.h"
@@ -38,8 +39,12 @@ enum class Method {
   /// normal (what artists use instead). The sample's texel matches a finest face, as in
   /// synthesis.
   kTriplanar,
+  /// Beyond the paper (issue 21): the paper's pipeline, each query and candidate extended by
+  /// the appearance vectors of the one-distant neighbours' sources (appearance.h; Lefebvre &
+  /// Hoppe 2006). Combines with `coherence` and `passes`.
+  kAppearance,
 };
-Method parse_method(const std::string& name);  ///< paper, greedy, no-replacement, random-init, wei-levoy, triplanar
+Method parse_method(const std::string& name);  ///< paper, greedy, no-replacement, random-init, wei-levoy, triplanar, appearance
 std::string to_string(Method m);
 const std::vector<std::string>& method_names();
 
@@ -88,6 +93,8 @@ struct SynthesisOptions {
   /// `orientation_slack_deg` of the best one the grids offer.
   DirectionSpec direction;
   double orientation_slack_deg = 2.0;
+  /// Method::kAppearance only: the appearance vectors' size and weight (appearance.h).
+  AppearanceOptions appearance;
 };
 
 /// The grid angles an exemplar needs for oriented synthesis with `spec`: four grids 15 degrees
@@ -124,8 +131,12 @@ struct PreparedSearches {
   std::vector<std::unique_ptr<NeighbourSearch>> level;  ///< one per level
   /// Oriented synthesis: the subsets and searches of each level (instead of `level`).
   std::vector<std::unique_ptr<OrientedCandidates>> oriented;
+  /// Method::kAppearance: each level's appearance space, whose candidates `level` searches.
+  std::vector<std::unique_ptr<AppearanceSpace>> appearance;
 };
-PreparedSearches prepare_searches(const Exemplar& exemplar, SearchKind kind, bool oriented = false);
+/// `appearance` (optional): prepare for Method::kAppearance with these options.
+PreparedSearches prepare_searches(const Exemplar& exemplar, SearchKind kind, bool oriented = false,
+                                  const AppearanceOptions* appearance = nullptr);
 
 /// Synthesises a texture on `target` (K levels, the exemplar's K) from `exemplar`.
 /// `target_ops` are the pyramid operators of `target`. Deterministic for a given seed.
