@@ -40,6 +40,7 @@ find_package(ZLIB REQUIRED)  # image.cpp: bounds a PNG's inflated size before st
 # One source list per room (src/surftex/<room>/sources.cmake appends to SURFTEX_SOURCES).
 set(SURFTEX_SOURCES "")
 set(SURFTEX_CGAL_SOURCES "")
+set(SURFTEX_EIGEN_SOURCES "")
 foreach(room core mesh hierarchy pyramid image exemplar synth render bake eval pipeline)
   include(src/surftex/${room}/sources.cmake OPTIONAL)
 endforeach()
@@ -67,6 +68,19 @@ if(SURFTEX_CGAL_SOURCES)
   set_target_properties(surftex_cgal PROPERTIES POSITION_INDEPENDENT_CODE ON)
   target_sources(surftex PRIVATE $<TARGET_OBJECTS:surftex_cgal>)
   target_link_libraries(surftex PRIVATE $<LINK_ONLY:CGAL::CGAL>)
+endif()
+
+# Eigen's dense module outside the CGAL unit (SURFTEX_EIGEN_SOURCES) is compiled with that
+# unit's flags (no -march=native): both instantiate the same Eigen templates, and one binary
+# must hold one alignment setting, or memory aligned by one copy is freed by the other (a
+# double free in CGAL's LSCM solver, found by test_cli).
+if(SURFTEX_EIGEN_SOURCES)
+  add_library(surftex_eigen OBJECT ${SURFTEX_EIGEN_SOURCES})
+  target_compile_features(surftex_eigen PRIVATE cxx_std_20)
+  target_include_directories(surftex_eigen PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(surftex_eigen PRIVATE Eigen3::Eigen)
+  set_target_properties(surftex_eigen PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  target_sources(surftex PRIVATE $<TARGET_OBJECTS:surftex_eigen>)
 endif()
 
 add_executable(surftex_cli src/app/main.cpp)

@@ -14,9 +14,10 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/search_exact_scan_avx512.cpp
   src/surftex/synth/search_approx.cpp
   src/surftex/synth/coherence.cpp
-  src/surftex/synth/appearance.cpp
   src/surftex/synth/direction_field.cpp
   src/surftex/synth/oriented_search.cpp
 )
 # direction_ply.cpp: --direction FILE.ply (CGAL's PLY reader), in the one CGAL unity unit.
 list(APPEND SURFTEX_CGAL_SOURCES src/surftex/synth/direction_ply.cpp)
+# appearance.cpp: Eigen's dense module, built with the CGAL unit's flags (CMakeLists.txt).
+list(APPEND SURFTEX_EIGEN_SOURCES src/surftex/synth/appearance.cpp)
