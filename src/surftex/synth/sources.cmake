@@ -19,3 +19,5 @@ list(APPEND SURFTEX_SOURCES
 )
 # direction_ply.cpp: --direction FILE.ply (CGAL's PLY reader), in the one CGAL unity unit.
 list(APPEND SURFTEX_CGAL_SOURCES src/surftex/synth/direction_ply.cpp)
+# appearance.cpp: Eigen's dense module, built with the CGAL unit's flags (CMakeLists.txt).
+list(APPEND SURFTEX_EIGEN_SOURCES src/surftex/synth/appearance.cpp)
