@@ -42,6 +42,7 @@ using HI = SM::Halfedge_index;
 using EI = SM::Edge_index;
 using FI = SM::Face_index;
 using CreaseMap = SM::Property_map<EI, bool>;
+using PinMap = SM::Property_map<VI, bool>;
 
 using FaceTree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, CGAL::AABB_face_graph_triangle_primitive<SM>>>;
 using SegmentIt = std::vector<Segment>::const_iterator;
@@ -49,6 +50,8 @@ using SegmentTree = CGAL::AABB_tree<CGAL::AABB_traits<Kernel, CGAL::AABB_segment
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr const char* kCreaseProperty = "e:surftex_crease";
+constexpr const char* kPinProperty = "v:surftex_pinned";  // RemeshOptions::keep_vertices
+constexpr const char* kPinPointProperty = "v:surftex_pin_point";  // ... and their positions
 
 // Tuning measured on the test meshes (docs/remeshing.md); not options because none of them
 // needed changing between meshes.
@@ -126,7 +129,7 @@ std::optional<Vec3> cast_line(const FaceTree& tree, const Vec3& p, const Vec3& n
 // ---------------------------------------------------------------------------------------------
 // Conversion.
 
-SM to_surface_mesh(const TriMesh& m) {
+SM to_surface_mesh(const TriMesh& m, std::vector<VI>* vertex_map = nullptr) {
   SM sm;
   std::vector<VI> map(m.num_vertices(), SM::null_vertex());
   std::vector<char> used(m.num_vertices(), 0);
@@ -140,6 +143,7 @@ SM to_surface_mesh(const TriMesh& m) {
       throw TopologyError("remesh: face " + std::to_string(f) +
                           " makes the mesh non-manifold or inconsistently oriented; load it with load_mesh, which repairs it");
   }
+  if (vertex_map) *vertex_map = std::move(map);
   return sm;
 }
 
@@ -293,6 +297,7 @@ class Regularizer {
 
   Regularizer(SM& mesh, const SM& src, const FaceTree& tree, CreaseMap crease, const RegularizeParams& params)
       : m_(mesh), src_(src), tree_(tree), crease_(crease), params_(params) {
+    if (auto pm = mesh.property_map<VI, bool>(kPinProperty); pm.second) pinned_ = pm.first;
     const auto src_crease = src.property_map<EI, bool>(kCreaseProperty).first;
     for (EI e : src.edges()) {
       if (src.is_border(e) || src_crease[e]) {
@@ -454,6 +459,7 @@ class Regularizer {
   const SM& src_;
   const FaceTree& tree_;
   CreaseMap crease_;
+  std::optional<PinMap> pinned_;  // RemeshOptions::keep_vertices: like a corner, never moved or removed
   RegularizeParams params_;
   std::vector<Segment> segments_;
   std::optional<SegmentTree> segment_tree_;
@@ -466,8 +472,10 @@ class Regularizer {
   // ---- queries ----------------------------------------------------------------------------
 
   bool constrained(EI e) const { return m_.is_border(e) || crease_[e]; }
+  bool is_pinned(VI v) const { return pinned_ && (*pinned_)[v]; }
+  // (A pinned vertex counts as a corner of three chains: smoothing leaves it, a collapse keeps it.)
   int constrained_degree(VI v) const {
-    int n = 0;
+    int n = is_pinned(v) ? 3 : 0;
     for (HI h : m_.halfedges_around_target(m_.halfedge(v))) n += constrained(m_.edge(h));
     return n;
   }
@@ -765,6 +773,8 @@ class Regularizer {
     } else if (cp == 0 || cq == 0) {
       if (edge_constrained) return false;
       x = cp > 0 ? pos(p) : pos(q);
+    } else if (is_pinned(p) || is_pinned(q)) {
+      return false;
     } else if (distance(pos(p), pos(q)) < kMergeLength * params_.target_length &&
                !(is_boundary(p) && is_boundary(q) && (freeze || !m_.is_border(e)))) {
       const int rank_p = (is_boundary(p) ? 100 : 0) + cp, rank_q = (is_boundary(q) ? 100 : 0) + cq;
@@ -823,8 +833,10 @@ class Regularizer {
     for (VI v : {p, q})
       for (HI g : m_.halfedges_around_target(m_.halfedge(v)))
         if (crease_[m_.edge(g)] && m_.source(g) != p && m_.source(g) != q) crease_ends.push_back(m_.source(g));
+    const bool pin = is_pinned(p) || is_pinned(q);
     const VI kept = CGAL::Euler::collapse_edge(e, m_);
     m_.point(kept) = point(x);
+    if (pin) (*pinned_)[kept] = true;  // (x is the pinned vertex's position: try_collapse)
     for (VI u : crease_ends) {
       const HI g = m_.halfedge(kept, u);
       if (g != SM::null_halfedge()) crease_[m_.edge(g)] = true;
@@ -951,13 +963,23 @@ SM cgal_remesh(const SM& src, const FaceTree& src_tree, const RemeshOptions& opt
     // sphere stayed at 1,620 faces for a target of 2,000 without this).
     PMP::split_long_edges(edges(work), kPreSplit * L, work, PMP::parameters::edge_is_constrained_map(crease));
     NormalProjection proj{&work, &src_tree, L};
-    PMP::isotropic_remeshing(faces(work), L, work,
-                             PMP::parameters::number_of_iterations(opts.iterations)
-                                 .edge_is_constrained_map(crease)
-                                 .protect_constraints(opts.keep_boundary_vertices)
-                                 .relax_constraints(opts.protect_boundaries && !opts.keep_boundary_vertices)
-                                 .number_of_relaxation_steps(kCgalRelaxationSteps)
-                                 .projection_functor(proj));
+    const auto params = PMP::parameters::number_of_iterations(opts.iterations)
+                            .edge_is_constrained_map(crease)
+                            .protect_constraints(opts.keep_boundary_vertices)
+                            .relax_constraints(opts.protect_boundaries && !opts.keep_boundary_vertices)
+                            .number_of_relaxation_steps(kCgalRelaxationSteps)
+                            .projection_functor(proj);
+    if (const auto pins = work.property_map<VI, bool>(kPinProperty); pins.second) {  // (keep_vertices)
+      PMP::isotropic_remeshing(faces(work), L, work, params.vertex_is_constrained_map(pins.first));
+      // CGAL 5.5's tangential relaxation step ignores vertex_is_constrained_map (its own map
+      // only looks at patch borders), so the kept vertices slide; they go back to their place
+      // (splits, collapses and projection did respect the map: they are still there).
+      const auto home = work.property_map<VI, Point>(kPinPointProperty).first;
+      for (VI v : work.vertices())
+        if (pins.first[v]) work.point(v) = home[v];
+    } else {
+      PMP::isotropic_remeshing(faces(work), L, work, params);
+    }
     work.collect_garbage();
     ++rep.remesh_runs;
     const double F = static_cast<double>(work.number_of_faces());
@@ -1023,7 +1045,18 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
     rep.stages.push_back(std::move(st));
   };
 
-  SM src = to_surface_mesh(input);
+  std::vector<VI> src_vertex;
+  SM src = to_surface_mesh(input, &src_vertex);
+  if (!opts.keep_vertices.empty()) {
+    PinMap pin = src.add_property_map<VI, bool>(kPinProperty, false).first;
+    auto home = src.add_property_map<VI, Point>(kPinPointProperty, Point(0, 0, 0)).first;
+    for (VI v : src.vertices()) home[v] = src.point(v);
+    for (Index v : opts.keep_vertices) {
+      if (v < 0 || v >= input.num_vertices() || src_vertex[static_cast<std::size_t>(v)] == SM::null_vertex())
+        throw InvalidArgument("remesh: keep_vertices has " + std::to_string(v) + ", not a vertex of a face of the input");
+      pin[src_vertex[static_cast<std::size_t>(v)]] = true;
+    }
+  }
   const double area = surface_area(src);
   if (!(area > 0)) throw TopologyError("remesh: the input mesh has zero area");
   const double target = static_cast<double>(opts.target_faces);

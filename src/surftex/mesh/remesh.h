@@ -75,6 +75,11 @@ struct RemeshOptions {
   /// Step 3, parity: the same moves with odd interior valences penalised, plus splits of edges
   /// whose two apexes are odd (both become even, the new vertex has valence 4).
   bool even_valence = true;
+  /// Input vertices (indices into input.positions) that the result keeps as vertices, exactly
+  /// where they are: no step moves or removes them (CGAL's vertex_is_constrained_map, then
+  /// like a crease corner). For tips the base would cut off (fit_surface_hierarchy in
+  /// hierarchy/surface_fit.h picks them). Out-of-range indices throw InvalidArgument.
+  std::vector<Index> keep_vertices;
   /// Record MeshStats after each step in RemeshReport::stages (costs a little time).
   bool record_stages = false;
 };
