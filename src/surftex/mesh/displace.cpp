@@ -49,6 +49,7 @@ struct TriangleSet {
   std::vector<Tri> tris;
   std::vector<Vec3> normal;
   std::vector<double> area;  // per triangle of `tris`
+  std::vector<Index> face;   // the mesh face of each triangle of `tris`
   std::optional<TriTree> tree;
 
   explicit TriangleSet(const TriMesh& m) {
@@ -62,6 +63,7 @@ struct TriangleSet {
       tris.emplace_back(p3(a), p3(b), p3(c));
       normal.push_back(n / len);
       area.push_back(0.5 * len);
+      face.push_back(f);
     }
     if (tris.empty()) throw InvalidArgument("the mesh has no triangle of non-zero area");
     tree.emplace(tris.cbegin(), tris.cend());
@@ -733,6 +735,112 @@ Index SurfaceReference::flipped_faces(const TriMesh& result) const {
     if (!(dot(n, n_in) > 0)) ++flipped;
   }
   return flipped;
+}
+
+std::vector<Index> far_input_vertices(const SurfaceReference& reference, const TriMesh& result, double min_distance,
+                                      double spacing, const std::vector<Index>& taken, Index max_count,
+                                      double* max_distance, Index* flipped) {
+  const TriMesh& in = reference.mesh();
+  const TriangleSet r(result);
+  const Index nv = in.num_vertices();
+  std::vector<char> used(static_cast<std::size_t>(nv), 0);
+  for (const auto& t : in.faces)
+    for (Index v : t) used[static_cast<std::size_t>(v)] = 1;
+  std::vector<double> d(static_cast<std::size_t>(nv), -1.0);
+  #pragma omp parallel for schedule(static)
+  for (Index v = 0; v < nv; ++v)
+    if (used[static_cast<std::size_t>(v)])
+      d[static_cast<std::size_t>(v)] = std::sqrt(r.tree->squared_distance(p3(in.positions[v])));
+  // Local maxima over the edges of the input (u beats v when farther, or as far and lower).
+  std::vector<char> is_max(static_cast<std::size_t>(nv), 1);
+  auto beats = [&](Index u, Index v) {
+    const double du = d[static_cast<std::size_t>(u)], dv = d[static_cast<std::size_t>(v)];
+    return du > dv || (du == dv && u < v);
+  };
+  for (const auto& t : in.faces)
+    for (int i = 0; i < 3; ++i) {
+      const Index a = t[i], b = t[(i + 1) % 3];
+      if (beats(a, b)) is_max[static_cast<std::size_t>(b)] = 0;
+      if (beats(b, a)) is_max[static_cast<std::size_t>(a)] = 0;
+    }
+  std::vector<std::pair<double, Index>> scored;  // (distance, input vertex)
+  for (Index v = 0; v < nv; ++v)
+    if (is_max[static_cast<std::size_t>(v)] && d[static_cast<std::size_t>(v)] > min_distance)
+      scored.emplace_back(d[static_cast<std::size_t>(v)], v);
+  // The other way: points of the result far from the input (a face spanning a funnel, a sharp
+  // lip or the two sides of a thin part, which no ray from it reaches) ask for the input
+  // vertex nearest their closest input point. Each result face's centroid is measured; a
+  // result vertex takes its farthest face, and local maxima over the result's edges count.
+  double result_max = 0;
+  {
+    const Index nr = result.num_vertices(), nfr = result.num_faces();
+    const auto& I = *reference.impl_;
+    std::vector<double> df(static_cast<std::size_t>(nfr), 0.0);
+    std::vector<Index> near_f(static_cast<std::size_t>(nfr), kNone);
+    Index against = 0;
+    #pragma omp parallel for schedule(static) reduction(+ : against)
+    for (Index f = 0; f < nfr; ++f) {
+      const Vec3 c = face_centroid(result, f);
+      const auto hit = I.faces.tree->closest_point_and_primitive(p3(c));
+      const Vec3 q = v3(hit.first);
+      against += !(dot(face_normal(result, f), I.faces.normal[static_cast<std::size_t>(I.faces.index(hit.second))]) > 0);
+      df[static_cast<std::size_t>(f)] = distance(q, c);
+      if (df[static_cast<std::size_t>(f)] <= min_distance) continue;
+      // (the corner of the input face nearest the closest point)
+      const auto& t = I.mesh.faces[static_cast<std::size_t>(I.faces.face[static_cast<std::size_t>(I.faces.index(hit.second))])];
+      Index best = kNone;
+      double bd = std::numeric_limits<double>::infinity();
+      for (Index v : t) {
+        const double dv = distance(in.positions[v], q);
+        if (dv < bd) bd = dv, best = v;
+      }
+      near_f[static_cast<std::size_t>(f)] = best;
+    }
+    if (flipped) *flipped = against;
+    std::vector<double> dr(static_cast<std::size_t>(nr), -1.0);
+    std::vector<Index> near_v(static_cast<std::size_t>(nr), kNone);
+    for (Index f = 0; f < nfr; ++f) {
+      result_max = std::max(result_max, df[static_cast<std::size_t>(f)]);
+      for (Index v : result.faces[f])
+        if (df[static_cast<std::size_t>(f)] > dr[static_cast<std::size_t>(v)]) {
+          dr[static_cast<std::size_t>(v)] = df[static_cast<std::size_t>(f)];
+          near_v[static_cast<std::size_t>(v)] = near_f[static_cast<std::size_t>(f)];
+        }
+    }
+    std::vector<char> rmax(static_cast<std::size_t>(nr), 1);
+    for (const auto& t : result.faces)
+      for (int i = 0; i < 3; ++i) {
+        const Index a = t[i], b = t[(i + 1) % 3];
+        const double da = dr[static_cast<std::size_t>(a)], db = dr[static_cast<std::size_t>(b)];
+        if (da > db || (da == db && a < b)) rmax[static_cast<std::size_t>(b)] = 0;
+        if (db > da || (da == db && b < a)) rmax[static_cast<std::size_t>(a)] = 0;
+      }
+    for (Index v = 0; v < nr; ++v)
+      if (rmax[static_cast<std::size_t>(v)] && near_v[static_cast<std::size_t>(v)] != kNone)
+        scored.emplace_back(dr[static_cast<std::size_t>(v)], near_v[static_cast<std::size_t>(v)]);
+  }
+  if (max_distance) {
+    double m = result_max;
+    for (double x : d) m = std::max(m, x);
+    *max_distance = m;
+  }
+  std::sort(scored.begin(), scored.end(), [](const auto& a, const auto& b) {
+    return a.first > b.first || (a.first == b.first && a.second < b.second);
+  });
+  std::vector<Index> cand;
+  for (const auto& s : scored) cand.push_back(s.second);
+  std::vector<Index> picked;
+  std::vector<Vec3> near;
+  for (Index v : taken)
+    if (v >= 0 && v < nv) near.push_back(in.positions[v]);
+  for (Index v : cand) {
+    if (static_cast<Index>(picked.size()) >= max_count) break;
+    const Vec3& p = in.positions[v];
+    if (std::any_of(near.begin(), near.end(), [&](const Vec3& q) { return distance(p, q) <= spacing; })) continue;
+    picked.push_back(v);
+    near.push_back(p);
+  }
+  return picked;
 }
 
 Fidelity measure_fidelity(const SurfaceReference& reference, const TriMesh& result, const FidelityOptions& opts) {

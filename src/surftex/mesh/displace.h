@@ -110,11 +110,30 @@ class SurfaceReference {
 
  private:
   friend Fidelity measure_fidelity(const SurfaceReference&, const TriMesh&, const FidelityOptions&);
+  friend std::vector<Index> far_input_vertices(const SurfaceReference&, const TriMesh&, double, double,
+                                               const std::vector<Index>&, Index, double*, Index*);
   struct Impl;
   static Index relax_new_vertices(const Impl& I, TriMesh& fine, Index nvc, const std::vector<char>& movable,
                                   const std::vector<Vec3>& domain_normal, int rounds);
   std::unique_ptr<Impl> impl_;
 };
+
+/// Input vertices that `result` misses (tips a coarse base cuts off: ear tips, tusks), for a
+/// base that keeps them as vertices (RemeshOptions::keep_vertices): the input vertices whose
+/// distance to the triangles of `result` is more than `min_distance` (mesh units) and not
+/// below that of any input neighbour (a local maximum; ties go to the lower index), in
+/// decreasing distance, each farther than `spacing` from those picked before it and from the
+/// vertices in `taken`; at most `max_count`. The other way too: a vertex of `result` farther
+/// than min_distance from the input (the farthest centroid of its faces, and farther than its
+/// neighbours; a base face spanning a funnel, a sharp lip or the two sides of a thin part,
+/// which no ray from it reaches) asks for the input vertex nearest its closest input point,
+/// ranked by that distance. `max_distance` receives the largest distance of an
+/// input vertex to `result` or of a result face's centroid to the input, `flipped` the number
+/// of result faces that point against the input face nearest their centroid (flipped_faces).
+/// The same on any number of threads.
+std::vector<Index> far_input_vertices(const SurfaceReference& reference, const TriMesh& result, double min_distance,
+                                      double spacing, const std::vector<Index>& taken, Index max_count,
+                                      double* max_distance = nullptr, Index* flipped = nullptr);
 
 /// Throws InvalidArgument for an empty or zero-area mesh or samples < 1.
 Fidelity measure_fidelity(const TriMesh& input, const TriMesh& result, const FidelityOptions& opts = {});
