@@ -60,6 +60,7 @@ target_link_libraries(test_bake PRIVATE assimp::assimp)  # an independent reader
 # node (glTF validator) and headless Chromium (viewer page): skipped, with the reason, without them.
 surftex_test(test_web test_web.cpp)
 add_dependencies(test_web surftex_cli)
+surftex_test(test_surface_fit test_surface_fit.cpp)
 surftex_test(test_displace test_displace.cpp)
 target_link_libraries(test_displace PRIVATE nlohmann_json::nlohmann_json)
 add_dependencies(test_displace surftex_cli)

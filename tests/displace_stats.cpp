@@ -19,6 +19,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/hierarchy/face_hierarchy.h"
+#include "surftex/hierarchy/surface_fit.h"
 #include "surftex/mesh/displace.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
@@ -63,8 +64,22 @@ int main(int argc, char** argv) {
           ho.reference = &ref;
           ho.reports = &reports;
         }
-        const FaceHierarchy H = FaceHierarchy::from_base(base, K, SubdivisionRule::kButterfly, ho);
+        SurfaceFitOptions fo;
+        fo.levels = K;
+        if (const char* v = std::getenv("SURFTEX_TIP_ROUNDS")) fo.tip_rounds = std::atoi(v);
+        if (const char* v = std::getenv("SURFTEX_TIP_PCT")) fo.tip_distance_pct = std::atof(v);
+        if (const char* v = std::getenv("SURFTEX_TIP_SPACING")) fo.tip_spacing = std::atof(v);
+        SurfaceFitReport frep;
+        const FaceHierarchy H = displaced ? fit_surface_hierarchy(ref, ro, fo, &frep)
+                                          : FaceHierarchy::from_base(base, K, SubdivisionRule::kButterfly, ho);
         const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (displaced) {
+          (void)FaceHierarchy::from_base(H.level(0).mesh, K, SubdivisionRule::kButterfly, ho);  // (its reports)
+          std::string hist;
+          for (double x : frep.history_pct) hist += " " + std::to_string(x).substr(0, 5);
+          std::fprintf(stderr, "%s: %d rounds, %zu tips kept, max vertex distance per round%s\n", name.c_str(),
+                       frep.rounds, frep.tips.size(), hist.c_str());
+        }
         const SurfaceFit fit = measure_surface_fit(ref, H.finest().mesh);
         if (std::getenv("SURFTEX_DEBUG") && displaced) {
           const TriMesh& fm = H.finest().mesh;
@@ -112,7 +127,7 @@ int main(int argc, char** argv) {
         char counts[128] = "-";
         if (displaced) std::snprintf(counts, sizeof counts, "%d / %d / %d / %d / %d", sum.ray_hits, sum.closest, sum.boundary, sum.crease, sum.kept);
         std::printf("| %s%s | %d | %d | %d | %.3f | %.3f | %.3f | %.3f | %d | %.2f | %s | %.2f |\n", name.c_str(),
-                    displaced ? "" : " (not displaced)", base.num_faces(), fit.faces, K, fit.fidelity.mean_pct,
+                    displaced ? "" : " (not displaced)", H.level(0).num_faces(), fit.faces, K, fit.fidelity.mean_pct,
                     fit.fidelity.max_pct, fit.fidelity.input_to_result_max_pct, fit.fidelity.result_to_input_max_pct,
                     fit.flipped_faces, fit.min_angle_deg, counts, secs);
         std::fflush(stdout);
