@@ -7,6 +7,7 @@
 #include "surftex/hierarchy/base_stats.h"
 #include "surftex/hierarchy/face_hierarchy.h"
 #include "surftex/mesh/io.h"
+#include "surftex/hierarchy/surface_fit.h"
 #include "surftex/mesh/remesh.h"
 #include "surftex/mesh/units.h"
 
@@ -42,17 +43,16 @@ InfoReport run_info_job(const InfoJob& job) {
     TriMesh scaled = mesh;
     const int unit = unit_exponent(scaled);
     scale_by_power_of_two(scaled, -unit);
-    TriMesh base = remesh_to_base(scaled, ro);
-    TriMesh base_in_units = base;
+    // The base and the finest level of the hierarchy the synthesis would texture, displaced
+    // onto the input (in the working units: the figures are relative to the input's diagonal).
+    const SurfaceReference reference(scaled);
+    SurfaceFitOptions fo;
+    fo.levels = job.levels;
+    const FaceHierarchy H = fit_surface_hierarchy(reference, ro, fo);
+    TriMesh base_in_units = H.level(0).mesh;
     scale_by_power_of_two(base_in_units, unit);
     rep.remeshed = compute_base_stats(base_in_units);
     rep.remeshed->seconds = seconds_since(t0);
-    // The finest level of the hierarchy the synthesis would texture, displaced onto the input
-    // (in the working units: the figures are relative to the input's diagonal).
-    const SurfaceReference reference(scaled);
-    HierarchyOptions ho;
-    ho.reference = &reference;
-    const FaceHierarchy H = FaceHierarchy::from_base(std::move(base), job.levels, SubdivisionRule::kButterfly, ho);
     rep.finest = measure_surface_fit(reference, H.finest().mesh);
   }
   return rep;

@@ -20,6 +20,7 @@
 #include "surftex/mesh/export.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/mesh_stats.h"
+#include "surftex/hierarchy/surface_fit.h"
 #include "surftex/mesh/remesh.h"
 #include "surftex/mesh/units.h"
 #include "surftex/render/render.h"
@@ -201,11 +202,10 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     const std::int64_t finest = job.faces ? *job.faces : job.scale ? scale_faces : kDefaultFaces;
     RemeshOptions ro;
     ro.target_faces = base_target_faces(finest, K);
-    TriMesh base = remesh_to_base(surface, ro);
     reference.emplace(surface);
-    HierarchyOptions ho;
-    ho.reference = &*reference;
-    target = FaceHierarchy::from_base(std::move(base), K, SubdivisionRule::kButterfly, ho);
+    SurfaceFitOptions fo;
+    fo.levels = K;
+    target = fit_surface_hierarchy(*reference, ro, fo);  // (the base keeps the input's tips)
     if (target.base_colour_conflicts() > 0)
       warn("the remeshed base has " + std::to_string(target.base_colour_conflicts()) +
            " two-colouring conflicts (odd-valence vertices); their faces get an approximate pyramid");
