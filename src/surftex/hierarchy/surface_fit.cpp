@@ -31,8 +31,10 @@ double finest_min_angle(const TriMesh& m) {
 FaceHierarchy fit_surface_hierarchy(const SurfaceReference& reference, const RemeshOptions& remesh,
                                     const SurfaceFitOptions& opts, SurfaceFitReport* report) {
   if (opts.tip_rounds < 0 || opts.tip_rounds > 20) throw InvalidArgument("fit_surface_hierarchy: tip_rounds must be in [0, 20]");
-  if (!(opts.tip_distance_pct > 0) || !(opts.tip_spacing >= 0) || !(opts.max_tip_fraction >= 0))
-    throw InvalidArgument("fit_surface_hierarchy: tip_distance_pct must be > 0, tip_spacing and max_tip_fraction >= 0");
+  if (!(opts.tip_distance_pct > 0) || !(opts.tip_spacing >= 0) || !(opts.max_tip_fraction >= 0) ||
+      !(opts.max_base_to_input_faces > 0))
+    throw InvalidArgument("fit_surface_hierarchy: tip_distance_pct and max_base_to_input_faces must be > 0, tip_spacing "
+                          "and max_tip_fraction >= 0");
   const TriMesh& input = reference.mesh();
   RemeshOptions ro = remesh;
   SurfaceFitReport rep;
@@ -41,6 +43,11 @@ FaceHierarchy fit_surface_hierarchy(const SurfaceReference& reference, const Rem
   TriMesh base = remesh_to_base(input, ro, &rep.remesh);
   FaceHierarchy H = FaceHierarchy::from_base(base, opts.levels, SubdivisionRule::kButterfly, ho);
   rep.rounds = 1;
+  if (opts.tip_rounds == 0 || base.num_faces() >= opts.max_base_to_input_faces * input.num_faces()) {
+    // (the remesher's base as it is, no check: asked for, or as fine as the input)
+    if (report) *report = std::move(rep);
+    return H;
+  }
   const double min_distance = 0.01 * opts.tip_distance_pct * reference.diagonal();
   // Each round's hierarchy is judged by the largest distance either way (far_input_vertices'
   // max_distance); the best one is kept (a round can be worse than the one before: a pin

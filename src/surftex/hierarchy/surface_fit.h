@@ -38,6 +38,11 @@ struct SurfaceFitOptions {
   double tip_spacing = 1.0;
   /// At most this fraction of the base's vertices are tips (over all rounds).
   double max_tip_fraction = 0.1;
+  /// No check and no rounds when the remesher's base has at least this many times the input's
+  /// faces: its vertices are then as dense as the input's, and the check is not free (bunny at
+  /// 1M finest faces, a 15.5k-face base for a 3.7k-face input: 4 s on the loaded 2 cores, with
+  /// nothing found; docs/remeshing.md).
+  double max_base_to_input_faces = 1.0;
   /// A round's hierarchy is kept only when its finest level's smallest angle is at least this
   /// (or the first round's, when that is smaller) and at most this fraction of its faces are
   /// flipped (or the first round's count, when that is larger); among those, the one with the

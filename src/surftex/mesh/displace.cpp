@@ -52,7 +52,9 @@ struct TriangleSet {
   std::vector<Index> face;   // the mesh face of each triangle of `tris`
   std::optional<TriTree> tree;
 
-  explicit TriangleSet(const TriMesh& m) {
+  // accelerate: CGAL's distance accelerator (a kd-tree of points on the triangles), worth
+  // building when many queries follow.
+  explicit TriangleSet(const TriMesh& m, bool accelerate = true) {
     tris.reserve(m.faces.size());
     for (Index f = 0; f < m.num_faces(); ++f) {
       const auto& t = m.faces[f];
@@ -68,6 +70,10 @@ struct TriangleSet {
     if (tris.empty()) throw InvalidArgument("the mesh has no triangle of non-zero area");
     tree.emplace(tris.cbegin(), tris.cend());
     tree->build();
+    if (!accelerate) {
+      tree->do_not_accelerate_distance_queries();  // (CGAL would build it on the first query)
+      return;
+    }
     tree->accelerate_distance_queries();
     (void)tree->closest_point(tris.front().vertex(0));  // builds the accelerator now
   }
@@ -741,8 +747,10 @@ std::vector<Index> far_input_vertices(const SurfaceReference& reference, const T
                                       double spacing, const std::vector<Index>& taken, Index max_count,
                                       double* max_distance, Index* flipped) {
   const TriMesh& in = reference.mesh();
-  const TriangleSet r(result);
   const Index nv = in.num_vertices();
+  // (one query per input vertex: the accelerator only pays when they are many against the
+  // result's triangles; the bunny at 1M finest faces has 1.9k input vertices)
+  const TriangleSet r(result, 8 * static_cast<std::int64_t>(nv) > result.num_faces());
   std::vector<char> used(static_cast<std::size_t>(nv), 0);
   for (const auto& t : in.faces)
     for (Index v : t) used[static_cast<std::size_t>(v)] = 1;
