@@ -429,6 +429,16 @@ TEST(Remesh, HugeInputIsRemeshedFromASimplifiedCopy) {
   const Fidelity via_copy = measure_fidelity(input, base, {.samples = 20000});
   const Fidelity from_input = measure_fidelity(input, direct, {.samples = 20000});
   EXPECT_LT(via_copy.mean_pct, 1.25 * from_input.mean_pct + 0.01) << from_input.mean_pct;
+  // keep_vertices (input numbering) survive the working copy, exactly.
+  Index far = 0;
+  for (Index v = 0; v < input.num_vertices(); ++v)
+    if (input.positions[v].z > input.positions[far].z) far = v;
+  opts.keep_vertices = {far};
+  const TriMesh pinned = remesh_to_base(input, opts);
+  EXPECT_NE(std::find(pinned.positions.begin(), pinned.positions.end(), input.positions[far]), pinned.positions.end());
+  opts.keep_vertices = {input.num_vertices()};
+  EXPECT_THROW(remesh_to_base(input, opts), InvalidArgument);
+  opts.keep_vertices.clear();
   opts.max_working_faces = -1;
   EXPECT_THROW(remesh_to_base(input, opts), InvalidArgument);
 }

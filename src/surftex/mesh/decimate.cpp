@@ -42,18 +42,22 @@ bool on_constrained(VI v, const SM& sm, const Constrained& c) {
 // Refuses a collapse that would merge two vertices of constrained edges (two rim vertices
 // across a chord, a rim and a crease vertex): Constrained_placement keeps one of them where it
 // is, which moves the other off its rim or crease.
+// It also refuses every collapse of a kept vertex (DecimateOptions::keep_vertices).
 struct KeepConstrainedApart {
   Constrained c;
+  SM::Property_map<VI, bool> kept;
   template <class Profile>
   boost::optional<typename Profile::Point> operator()(const Profile& p, boost::optional<typename Profile::Point> op) const {
-    if (op && on_constrained(p.v0(), p.surface_mesh(), c) && on_constrained(p.v1(), p.surface_mesh(), c)) return {};
+    if (!op) return op;
+    if (kept[p.v0()] || kept[p.v1()]) return {};
+    if (on_constrained(p.v0(), p.surface_mesh(), c) && on_constrained(p.v1(), p.surface_mesh(), c)) return {};
     return op;
   }
 };
 
 }  // namespace decimate_detail
 
-TriMesh decimate(const TriMesh& input, const DecimateOptions& opts) {
+TriMesh decimate(const TriMesh& input, const DecimateOptions& opts, std::vector<Index>* vertex_map) {
   using namespace decimate_detail;
   if (opts.target_faces <= 0) throw InvalidArgument("decimate: target_faces must be > 0");
   if (!(opts.crease_angle_deg > 0 && opts.crease_angle_deg < 180))
@@ -71,6 +75,12 @@ TriMesh decimate(const TriMesh& input, const DecimateOptions& opts) {
     const auto& t = input.faces[f];
     if (sm.add_face(map[t[0]], map[t[1]], map[t[2]]) == SM::null_face())
       throw TopologyError("decimate: face " + std::to_string(f) + " makes the mesh non-manifold");
+  }
+  auto kept = sm.add_property_map<VI, bool>("v:surftex_kept", false).first;
+  for (Index v : opts.keep_vertices) {
+    if (v < 0 || v >= input.num_vertices())
+      throw InvalidArgument("decimate: keep_vertices has " + std::to_string(v) + ", not a vertex of the input");
+    kept[map[static_cast<std::size_t>(v)]] = true;
   }
   // Boundary and crease edges are constrained (never collapsed, their vertices never moved).
   auto constrained = sm.add_property_map<SM::Edge_index, bool>("e:surftex_constrained", false).first;
@@ -97,7 +107,7 @@ TriMesh decimate(const TriMesh& input, const DecimateOptions& opts) {
                        CGAL::parameters::get_cost(SMS::Edge_length_cost<SM>())
                            .get_placement(Placement(constrained))
                            .edge_is_constrained_map(constrained)
-                           .filter(SMS::Bounded_normal_change_filter<KeepConstrainedApart>(KeepConstrainedApart{constrained})));
+                           .filter(SMS::Bounded_normal_change_filter<KeepConstrainedApart>(KeepConstrainedApart{constrained, kept})));
   }
   TriMesh out;
   std::vector<Index> index(sm.num_vertices() + sm.number_of_removed_vertices(), kNone);
@@ -106,6 +116,13 @@ TriMesh decimate(const TriMesh& input, const DecimateOptions& opts) {
     index[v] = out.num_vertices();
     const auto& p = sm.point(v);
     out.positions.push_back({p.x(), p.y(), p.z()});
+  }
+  if (vertex_map) {
+    vertex_map->assign(static_cast<std::size_t>(input.num_vertices()), kNone);
+    for (Index v = 0; v < input.num_vertices(); ++v) {
+      const VI u = map[static_cast<std::size_t>(v)];
+      if (!sm.is_removed(u)) (*vertex_map)[static_cast<std::size_t>(v)] = index[u];
+    }
   }
   out.faces.reserve(sm.number_of_faces());
   for (auto f : sm.faces()) {

@@ -4,6 +4,7 @@
 // one translation unit that includes it is decimate.cpp.
 
 #include <cstdint>
+#include <vector>
 
 #include "surftex/mesh/trimesh.h"
 
@@ -15,6 +16,8 @@ struct DecimateOptions {
   /// Edges whose dihedral angle is above this (degrees) are never collapsed, nor are boundary
   /// edges: rims and sharp creases stay exactly where the input has them.
   double crease_angle_deg = 60;
+  /// Input vertices that stay, exactly where they are (no collapse touches them).
+  std::vector<Index> keep_vertices;
 };
 
 /// The input simplified by edge collapses, shortest edge first, each to its midpoint (CGAL's
@@ -27,6 +30,8 @@ struct DecimateOptions {
 /// Bounded_normal_change_filter: the normal condition of Lee, Moreton and Hoppe 2000, at 90
 /// degrees). `input`: manifold and consistently oriented (as load_mesh returns
 /// it). Deterministic.
-TriMesh decimate(const TriMesh& input, const DecimateOptions& opts);
+/// `vertex_map`, if given, gets each input vertex's index in the result (kNone if collapsed away).
+/// Throws InvalidArgument for a keep_vertices index out of range.
+TriMesh decimate(const TriMesh& input, const DecimateOptions& opts, std::vector<Index>* vertex_map = nullptr);
 
 }  // namespace surftex
