@@ -4,7 +4,9 @@
 //   build/tests/atlas_stats 2048 torus_knot bunny
 // SURFTEX_DUMP=DIR writes DIR/MESH_atlas.png: the layout, each chart one colour, the rest
 // black. SURFTEX_CONE, SURFTEX_SPLIT_CONVEXITY and SURFTEX_SPLIT_MIN_FACES set the AtlasOptions
-// max_normal_angle_deg, split_below_convexity and split_min_faces.
+// max_normal_angle_deg, split_below_convexity and split_min_faces, SURFTEX_MERGE_STRETCH
+// merge_max_stretch (0: no merging), SURFTEX_MERGE_CONVEXITY merge_min_convexity, SURFTEX_ANISOTROPY
+// max_anisotropy.
 #include <algorithm>
 #include <array>
 #include <cstdint>
@@ -30,7 +32,7 @@ int main(int argc, char** argv) {
   }
   if (meshes.empty()) meshes = {"bunny", "sphere", "torus_knot", "elephant", "mech_holes", "teapot_unclean"};
   const char* dump = std::getenv("SURFTEX_DUMP");
-  std::printf("| mesh | faces | charts (projected, split) | coverage | L2 stretch | density (chart / mean) | seconds |\n|---|---|---|---|---|---|---|\n");
+  std::printf("| mesh | faces | charts (projected, split, merges) | coverage | L2 stretch | density (chart / mean) | seconds |\n|---|---|---|---|---|---|---|\n");
   for (const std::string& name : meshes) {
     const TriMesh m = load_mesh(std::string(SURFTEX_REPO_DATA) + "/meshes/" + name + ".obj");
     AtlasOptions o;
@@ -38,10 +40,13 @@ int main(int argc, char** argv) {
     if (const char* e = std::getenv("SURFTEX_SPLIT_CONVEXITY")) o.split_below_convexity = std::atof(e);
     if (const char* e = std::getenv("SURFTEX_CONE")) o.max_normal_angle_deg = std::atof(e);
     if (const char* e = std::getenv("SURFTEX_SPLIT_MIN_FACES")) o.split_min_faces = std::atoi(e);
+    if (const char* e = std::getenv("SURFTEX_MERGE_STRETCH")) o.merge_max_stretch = std::atof(e);
+    if (const char* e = std::getenv("SURFTEX_MERGE_CONVEXITY")) o.merge_min_convexity = std::atof(e);
+    if (const char* e = std::getenv("SURFTEX_ANISOTROPY")) o.max_anisotropy = std::atof(e);
     AtlasReport r;
     std::vector<Index> chart;
     const CornerUVs uvs = make_atlas(m, o, &r, &chart);
-    std::printf("| %s | %d | %d (%d proj, %d split) | %.3f | %.4f | %.3f - %.3f | %.2f |\n", name.c_str(), m.num_faces(), r.charts, r.projected_charts, r.split_charts,
+    std::printf("| %s | %d | %d (%d proj, %d split, %d merges) | %.3f | %.4f | %.3f - %.3f | %.2f |\n", name.c_str(), m.num_faces(), r.charts, r.projected_charts, r.split_charts, r.merged_charts,
                 r.coverage, r.l2_stretch, r.density_min, r.density_max, r.seconds);
     std::fflush(stdout);
     if (!dump) continue;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <numbers>
 #include <queue>
+#include <exception>
 #include <string>
 
 #include "surftex/bake/atlas_detail.h"
@@ -63,13 +64,14 @@ double uv_area(const Chart& c) {
   return a;
 }
 
-/// UV area / the area of the convex hull of the chart's UVs (1 for a convex chart; a curved
-/// band, which wastes the room inside its bend, is far below).
-double convexity(const Chart& c) {
+/// The convex hull of the chart's UVs: its area and perimeter.
+void hull(const Chart& c, double& area, double& perimeter, double* diameter = nullptr) {
+  area = perimeter = 0;
+  if (diameter) *diameter = 0;
   std::vector<P2> p = c.uv;
   std::sort(p.begin(), p.end());
   p.erase(std::unique(p.begin(), p.end()), p.end());
-  if (p.size() < 3) return 1;
+  if (p.size() < 3) return;
   std::vector<P2> h(2 * p.size());
   std::size_t k = 0;
   for (std::size_t i = 0; i < p.size(); ++i) {  // Andrew's monotone chain
@@ -80,9 +82,19 @@ double convexity(const Chart& c) {
     while (k >= t && signed_area2(h[k - 2], h[k - 1], p[i]) <= 0) --k;
     h[k++] = p[i];
   }
-  double hull = 0;
-  for (std::size_t i = 1; i + 1 < k - 1; ++i) hull += signed_area2(h[0], h[i], h[i + 1]) / 2;
-  return hull > 0 ? std::min(1.0, uv_area(c) / hull) : 1.0;
+  for (std::size_t i = 1; i + 1 < k - 1; ++i) area += signed_area2(h[0], h[i], h[i + 1]) / 2;
+  for (std::size_t i = 0; i + 1 < k; ++i) perimeter += std::hypot(h[i + 1][0] - h[i][0], h[i + 1][1] - h[i][1]);
+  if (diameter)
+    for (std::size_t i = 0; i + 1 < k; ++i)
+      for (std::size_t j = i + 1; j + 1 < k; ++j) *diameter = std::max(*diameter, std::hypot(h[j][0] - h[i][0], h[j][1] - h[i][1]));
+}
+
+/// UV area / the area of the convex hull of the chart's UVs (1 for a convex chart; a curved
+/// band, which wastes the room inside its bend, is far below).
+double convexity(const Chart& c) {
+  double a = 0, p = 0;
+  hull(c, a, p);
+  return a > 0 ? std::min(1.0, uv_area(c) / a) : 1.0;
 }
 
 /// Splits a chart in two: the two faces farthest apart (a double sweep of Dijkstra over the
@@ -99,6 +111,8 @@ class ChartSplitter {
       centre_[f] = (mesh.positions[mesh.faces[f][0]] + mesh.positions[mesh.faces[f][1]] + mesh.positions[mesh.faces[f][2]]) / 3.0;
   }
 
+  const Connectivity& connectivity() const { return conn_; }
+
   bool split(const std::vector<Index>& faces, std::vector<Index>& a, std::vector<Index>& b) {
     ++stamp_;
     for (const Index f : faces) mark_[f] = stamp_;
@@ -111,7 +125,6 @@ class ChartSplitter {
     return !a.empty() && !b.empty() && is_disk(a) && is_disk(b);
   }
 
- private:
   /// Dijkstra from the seeds over the marked faces: dist_, label_ (the seed's index); returns
   /// the farthest face (the lowest index among equals).
   Index sweep(const std::vector<Index>& seeds) {
@@ -167,6 +180,7 @@ class ChartSplitter {
     return true;
   }
 
+ private:
   const TriMesh& mesh_;
   Connectivity conn_;
   std::vector<Index> mark_;
@@ -178,6 +192,202 @@ class ChartSplitter {
   std::vector<Index> done_;
   Index stamp_ = 0, stamp_dist_ = 0;
 };
+
+/// The chart of `faces`: its local vertices and triangles, mean normal and 3-D area, and the
+/// sub-mesh LSCM flattens. `local_of` (one entry per mesh vertex, all kNone) is left so.
+Chart build_chart(const TriMesh& mesh, std::vector<Index> faces, std::vector<Index>& local_of, TriMesh& sub) {
+  Chart c;
+  c.faces = std::move(faces);
+  sub = TriMesh{};
+  for (const Index f : c.faces) {
+    std::array<Index, 3> t;
+    for (int i = 0; i < 3; ++i) {
+      const Index v = mesh.faces[f][i];
+      if (local_of[v] == kNone) {
+        local_of[v] = static_cast<Index>(c.vertices.size());
+        c.vertices.push_back(v);
+        sub.positions.push_back(mesh.positions[v]);
+      }
+      t[i] = local_of[v];
+    }
+    c.local.push_back(t);
+    sub.faces.push_back(t);
+    c.normal += face_normal(mesh, f) * face_area(mesh, f);
+    c.area3 += face_area(mesh, f);
+  }
+  for (const Index v : c.vertices) local_of[v] = kNone;
+  return c;
+}
+
+/// LSCM, made counter-clockwise; false when it fails or folds a triangle.
+bool flatten(const TriMesh& sub, Chart& c) {
+  if (c.faces.size() <= 1 || !atlas_detail::flatten_lscm(sub, c.uv)) return false;
+  const int o = orientation(c);
+  if (o < 0)
+    for (P2& p : c.uv) p[0] = -p[0];
+  return o != 0 && uv_area(c) > 0;
+}
+
+/// The chart's own L2 stretch (Sander et al. 2001, normalised as l2_stretch()).
+double chart_stretch(const TriMesh& mesh, const Chart& c) {
+  double sum_a3 = 0, sum_a2 = 0, sum = 0;
+  for (std::size_t j = 0; j < c.local.size(); ++j) {
+    const auto& t = c.local[j];
+    const P2 &a = c.uv[t[0]], &b = c.uv[t[1]], &d = c.uv[t[2]];
+    const double a2 = signed_area2(a, b, d) / 2;
+    if (!(std::fabs(a2) > 0)) continue;
+    const Vec3& q1 = mesh.positions[c.vertices[t[0]]];
+    const Vec3& q2 = mesh.positions[c.vertices[t[1]]];
+    const Vec3& q3 = mesh.positions[c.vertices[t[2]]];
+    const Vec3 ss = (q1 * (b[1] - d[1]) + q2 * (d[1] - a[1]) + q3 * (a[1] - b[1])) / (2 * a2);
+    const Vec3 st = (q1 * (d[0] - b[0]) + q2 * (a[0] - d[0]) + q3 * (b[0] - a[0])) / (2 * a2);
+    const double a3 = face_area(mesh, c.faces[j]);
+    sum += a3 * (dot(ss, ss) + dot(st, st)) / 2;
+    sum_a3 += a3, sum_a2 += std::fabs(a2);
+  }
+  return sum_a3 > 0 ? std::sqrt(sum / sum_a3) * std::sqrt(sum_a2 / sum_a3) : INFINITY;
+}
+
+/// True when two boundary edges of the flattened chart (edges with no neighbour in the chart)
+/// that share no vertex cross or touch: with no folded triangle, a boundary that does not
+/// cross itself makes the flattening one-to-one (no part of the chart overlaps another).
+bool boundary_crosses(const Connectivity& conn, const std::vector<Index>& chart_of, Index id, const Chart& c) {
+  std::vector<std::array<Index, 2>> e;
+  for (std::size_t j = 0; j < c.faces.size(); ++j)
+    for (int i = 0; i < 3; ++i) {
+      const Index g = conn.across(3 * c.faces[j] + i);
+      if (g == kNone || chart_of[g] != id) e.push_back({c.local[j][i], c.local[j][(i + 1) % 3]});
+    }
+  std::vector<std::array<double, 4>> box(e.size());
+  for (std::size_t i = 0; i < e.size(); ++i) {
+    const P2 &a = c.uv[e[i][0]], &b = c.uv[e[i][1]];
+    box[i] = {std::min(a[0], b[0]), std::max(a[0], b[0]), std::min(a[1], b[1]), std::max(a[1], b[1])};
+  }
+  std::vector<std::size_t> order(e.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) { return box[x][0] < box[y][0]; });
+  for (std::size_t ii = 0; ii < order.size(); ++ii) {
+    const std::size_t i = order[ii];
+    for (std::size_t jj = ii + 1; jj < order.size() && box[order[jj]][0] <= box[i][1]; ++jj) {
+      const std::size_t j = order[jj];
+      if (box[j][2] > box[i][3] || box[j][3] < box[i][2]) continue;
+      if (e[i][0] == e[j][0] || e[i][0] == e[j][1] || e[i][1] == e[j][0] || e[i][1] == e[j][1]) continue;
+      const P2 &p = c.uv[e[i][0]], &q = c.uv[e[i][1]], &r = c.uv[e[j][0]], &s = c.uv[e[j][1]];
+      const double d1 = signed_area2(p, q, r), d2 = signed_area2(p, q, s);
+      const double d3 = signed_area2(r, s, p), d4 = signed_area2(r, s, q);
+      if ((d1 > 0) != (d2 > 0) && (d3 > 0) != (d4 > 0)) return true;
+      if (d1 == 0 || d2 == 0 || d3 == 0 || d4 == 0) return true;  // touching or collinear: reject too
+    }
+  }
+  return false;
+}
+
+/// Chart merging (the atlas's step 1b). Every chart costs a gutter around its boundary, which
+/// at small textures eats much of the square; the normal cone alone keeps charts smaller than
+/// the stretch needs. So neighbouring charts are merged while the union stays a topological
+/// disk that LSCM flattens without a fold and without its boundary crossing itself, with L2
+/// stretch at most max_stretch, and (with split_min_faces faces or more) convex enough not to
+/// be split again (step 2b). Pairs are tried in order of the share of the smaller chart's
+/// boundary that the merge removes (largest first: small charts are absorbed first), each
+/// chart once per round, rounds repeated until none merges. Ids are renumbered in order of
+/// their first face.
+Index merge_charts(const TriMesh& mesh, ChartSplitter& splitter, const AtlasOptions& o, double max_side,
+                   std::vector<Index>& chart, Index& nc) {
+  const Connectivity& conn = splitter.connectivity();
+  const Index nf = mesh.num_faces();
+  std::vector<Index> local_of(mesh.positions.size(), kNone);
+  // A chart's cost: the area its padded footprint takes in the atlas, estimated as its convex
+  // hull (charts scaled to their 3-D area) grown by the padding p (step 3: half the gutter,
+  // plus the cells' rounding), in 3-D units at the scale k that covers about 60 % of the
+  // square. A merge is taken only when the union costs less than its two parts: small
+  // textures (wide gutters in 3-D units) merge more than large ones.
+  double total3 = 0;
+  for (Index f = 0; f < nf; ++f) total3 += face_area(mesh, f);
+  const double n = o.texture_size, cell = std::max(1.0, n / 512);  // a packing cell (step 3), at least a texel
+  const double pad = ((o.gutter_texels + 1.5) / 2 + 1.2 * cell) / (n * std::sqrt(0.6 / std::max(total3, 1e-300)));
+  const double max_diameter = max_side * std::sqrt(total3 / 0.6);
+  const auto cost = [&](const std::vector<Index>& faces, double& out) {
+    TriMesh sub;
+    Chart c = build_chart(mesh, faces, local_of, sub);
+    if (c.faces.size() == 1) project(mesh, c);  // exact
+    else if (!flatten(sub, c) || chart_stretch(mesh, c) > o.merge_max_stretch) return false;
+    if (static_cast<Index>(c.faces.size()) >= o.split_min_faces && convexity(c) < o.merge_min_convexity) return false;
+    const double s = c.area3 / uv_area(c);
+    double a = 0, p = 0, d = 0;
+    hull(c, a, p, &d);
+    if (d * std::sqrt(s) > max_diameter && c.faces.size() > 1) return false;
+    out = a * s + p * std::sqrt(s) * pad + std::numbers::pi * pad * pad;
+    return true;
+  };
+  std::vector<double> price(nc, -1);  // -1: not flattened yet, -2: cannot merge
+  Index merged = 0;
+  for (int round = 0; round < 16; ++round) {
+    std::vector<std::vector<Index>> faces(nc);
+    std::vector<double> perimeter(nc, 0);
+    for (Index f = 0; f < nf; ++f) faces[chart[f]].push_back(f);
+    std::vector<std::pair<std::pair<Index, Index>, double>> shared;
+    for (Index f = 0; f < nf; ++f)
+      for (int i = 0; i < 3; ++i) {
+        const Index g = conn.across(3 * f + i);
+        const double len = distance(mesh.positions[mesh.faces[f][i]], mesh.positions[mesh.faces[f][(i + 1) % 3]]);
+        if (g == kNone || chart[g] != chart[f]) perimeter[chart[f]] += len;
+        if (g != kNone && chart[g] != chart[f] && f < g)
+          shared.push_back({{std::min(chart[f], chart[g]), std::max(chart[f], chart[g])}, len});
+      }
+    std::sort(shared.begin(), shared.end());
+    std::vector<std::pair<double, std::pair<Index, Index>>> pairs;
+    for (std::size_t i = 0; i < shared.size();) {
+      double len = 0;
+      std::size_t j = i;
+      for (; j < shared.size() && shared[j].first == shared[i].first; ++j) len += shared[j].second;
+      const auto [a, b] = shared[i].first;
+      pairs.push_back({-len / std::max(1e-300, std::min(perimeter[a], perimeter[b])), {a, b}});
+      i = j;
+    }
+    std::sort(pairs.begin(), pairs.end());
+    std::vector<char> touched(nc, 0);
+    bool any = false;
+    for (const auto& [score, ab] : pairs) {
+      const auto [a, b] = ab;
+      if (touched[a] || touched[b]) continue;
+      for (const Index x : {a, b})
+        if (price[x] == -1 && !cost(faces[x], price[x])) price[x] = -2;
+      if (price[a] < 0 || price[b] < 0) continue;
+      std::vector<Index> u = faces[a];
+      u.insert(u.end(), faces[b].begin(), faces[b].end());
+      std::sort(u.begin(), u.end());
+      if (!splitter.is_disk(u)) continue;
+      double pu = 0;
+      if (!cost(u, pu) || pu >= price[a] + price[b]) continue;
+      TriMesh sub;
+      Chart c = build_chart(mesh, u, local_of, sub);
+      flatten(sub, c);
+      for (const Index f : faces[b]) chart[f] = a;
+      if (boundary_crosses(conn, chart, a, c)) {
+        for (const Index f : faces[b]) chart[f] = b;
+        continue;
+      }
+      faces[a] = std::move(u), faces[b].clear();
+      price[a] = pu;
+      touched[a] = touched[b] = 1;
+      any = true;
+      ++merged;
+    }
+    std::vector<Index> id(nc, kNone);
+    Index next = 0;
+    for (Index f = 0; f < nf; ++f) {
+      if (id[chart[f]] == kNone) id[chart[f]] = next++;
+      chart[f] = id[chart[f]];
+    }
+    std::vector<double> renumbered(next);
+    for (Index x = 0; x < nc; ++x)
+      if (id[x] != kNone) renumbered[id[x]] = price[x];
+    price = std::move(renumbered);
+    nc = next;
+    if (!any) break;
+  }
+  return merged;
+}
 
 struct Placement {
   int x = 0, y = 0;  // the profile's origin, in cells
@@ -498,8 +708,12 @@ std::vector<Index> segment_charts(const TriMesh& mesh, double max_normal_angle_d
   return chart;
 }
 
-CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasReport* report,
-                     std::vector<Index>* chart_of_face) {
+namespace {
+
+/// One layout (steps 1-3); `max_side` < 0: no merging (1b), else merged charts span at most
+/// max_side times the side of the square they would fill at 60 % coverage.
+CornerUVs make_layout(const TriMesh& mesh, const AtlasOptions& options, double max_side, AtlasReport* report,
+                      std::vector<Index>* chart_of_face) {
   const auto t0 = std::chrono::steady_clock::now();
   if (mesh.faces.empty()) throw InvalidArgument("make_atlas: the mesh has no faces");
   if (options.texture_size < 16) throw InvalidArgument("make_atlas: texture_size must be at least 16");
@@ -507,38 +721,30 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   Index nc = 0;
   std::vector<Index> chart_id = segment_charts(mesh, options.max_normal_angle_deg, &nc);
   AtlasReport rep;
+  ChartSplitter splitter(mesh);
 
-  // 2. Flatten each chart; split those far from convex (2b) and flatten the halves.
-  std::vector<Chart> work(nc), charts;
+  // 2. Flatten each chart; split those far from convex (2b) and flatten the halves. With
+  // merging (1b), this runs twice: the charts after splitting are merged, then flattened again.
+  std::vector<Chart> charts;
+  for (int pass = max_side >= 0 ? 0 : 1; pass < 2; ++pass) {
+  if (pass == 1 && !charts.empty()) {
+    std::sort(charts.begin(), charts.end(), [](const Chart& x, const Chart& y) { return x.faces[0] < y.faces[0]; });
+    nc = static_cast<Index>(charts.size());
+    for (Index ci = 0; ci < nc; ++ci)
+      for (const Index f : charts[ci].faces) chart_id[f] = ci;
+    charts.clear();
+    const Index splits = rep.split_charts;  // the projections are counted again
+    rep = AtlasReport{};
+    rep.split_charts = splits;
+    rep.merged_charts = merge_charts(mesh, splitter, options, max_side, chart_id, nc);
+  }
+  std::vector<Chart> work(nc);
   for (Index f = 0; f < mesh.num_faces(); ++f) work[chart_id[f]].faces.push_back(f);
   std::vector<Index> local_of(mesh.positions.size(), kNone);
-  ChartSplitter splitter(mesh);
   for (std::size_t w = 0; w < work.size(); ++w) {
-    Chart c = std::move(work[w]);
     TriMesh sub;
-    for (const Index f : c.faces) {
-      std::array<Index, 3> t;
-      for (int i = 0; i < 3; ++i) {
-        const Index v = mesh.faces[f][i];
-        if (local_of[v] == kNone) {
-          local_of[v] = static_cast<Index>(c.vertices.size());
-          c.vertices.push_back(v);
-          sub.positions.push_back(mesh.positions[v]);
-        }
-        t[i] = local_of[v];
-      }
-      c.local.push_back(t);
-      sub.faces.push_back(t);
-      c.normal += face_normal(mesh, f) * face_area(mesh, f);
-      c.area3 += face_area(mesh, f);
-    }
-    for (const Index v : c.vertices) local_of[v] = kNone;
-    bool ok = c.faces.size() > 1 && atlas_detail::flatten_lscm(sub, c.uv);
-    if (ok) {
-      const int o = orientation(c);
-      if (o < 0) for (P2& p : c.uv) p[0] = -p[0];
-      ok = o != 0 && uv_area(c) > 0;
-    }
+    Chart c = build_chart(mesh, std::move(work[w].faces), local_of, sub);
+    bool ok = flatten(sub, c);
     if (!ok) {
       project(mesh, c);
       ++rep.projected_charts;
@@ -586,6 +792,7 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
     }
     charts.push_back(std::move(c));
   }
+  }
   // Charts in order of their first face; chart_id follows.
   std::sort(charts.begin(), charts.end(), [](const Chart& x, const Chart& y) { return x.faces[0] < y.faces[0]; });
   nc = static_cast<Index>(charts.size());
@@ -600,7 +807,7 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   // footprints (centres within 0.7071 of a triangle, bake.h) grown by `gutter` / 2 texels each
   // then still do not meet (that needs D <= gutter + 1.4142): `gutter` texels lie between.
   const int n = options.texture_size;
-  const int grid = std::min(n, 512);
+  const int grid = 512;
   const double cell = static_cast<double>(n) / grid;  // texels per cell
   const double reach = ((options.gutter_texels + 1.5) / 2) / cell + 0.70711;
   double total3 = 0;
@@ -629,7 +836,7 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   const double k = lo_k;
   const int r = static_cast<int>(std::ceil(reach));
   std::vector<std::array<P2, 3>> texel(mesh.faces.size());
-  double lo = INFINITY, hi = -INFINITY;
+  double lo2[2] = {INFINITY, INFINITY}, hi2[2] = {-INFINITY, -INFINITY};
   for (std::size_t ci = 0; ci < charts.size(); ++ci) {
     const Placement& b = best_place[ci];
     const Chart c = turned(charts[ci], 8 / kTurns * b.turn);
@@ -639,17 +846,25 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
         // Cells and the chart both have y up, as v does.
         const P2 t = {(b.x + r) * cell + p[0] * k, (b.y + r) * cell + p[1] * k};
         texel[c.faces[j]][i] = t;
-        lo = std::min({lo, t[0], t[1]}), hi = std::max({hi, t[0], t[1]});
+        for (int a = 0; a < 2; ++a) lo2[a] = std::min(lo2[a], t[a]), hi2[a] = std::max(hi2[a], t[a]);
       }
   }
   // The layout scaled about its lower corner until it reaches as close to the far edges as it
-  // is to the near ones: a uniform scale s >= 1 only widens the gaps between charts, and the
-  // bisection's last failure often leaves the top rows empty.
-  const double s = hi > lo ? std::max(1.0, (n - 2 * lo) / (hi - lo)) : 1.0;
+  // is to the near ones: a scale >= 1 only widens the gaps between charts, and the
+  // bisection's last failure often leaves the top rows (or the right columns) empty. Each
+  // axis has its own scale, the larger at most max_anisotropy times the smaller: every chart
+  // keeps its area ratio (the density report is unchanged), a texel's footprint on the
+  // surface differs by at most that factor between u and v, and an isometric layout's L2
+  // stretch becomes sqrt((1 + 1 / 1.2^2) / 2) sqrt(1.2) = 1.0083 at 1.2.
+  double sc[2];
+  for (int a = 0; a < 2; ++a) sc[a] = hi2[a] > lo2[a] ? std::max(1.0, (n - 2 * lo2[a]) / (hi2[a] - lo2[a])) : 1.0;
+  const double aniso = std::max(1.0, options.max_anisotropy);
+  for (int a = 0; a < 2; ++a) sc[a] = std::min(sc[a], sc[1 - a] * aniso);
   CornerUVs uvs(mesh.faces.size());
   for (std::size_t f = 0; f < texel.size(); ++f)
     for (int i = 0; i < 3; ++i)
-      uvs[f][i] = {static_cast<float>((lo + (texel[f][i][0] - lo) * s) / n), static_cast<float>((lo + (texel[f][i][1] - lo) * s) / n)};
+      uvs[f][i] = {static_cast<float>((lo2[0] + (texel[f][i][0] - lo2[0]) * sc[0]) / n),
+                   static_cast<float>((lo2[1] + (texel[f][i][1] - lo2[1]) * sc[1]) / n)};
 
   // Report.
   double cover = 0, dsum = 0;
@@ -675,6 +890,43 @@ CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasRepo
   if (report) *report = rep;
   if (chart_of_face) *chart_of_face = chart_id;
   return uvs;
+}
+
+}  // namespace
+
+CornerUVs make_atlas(const TriMesh& mesh, const AtlasOptions& options, AtlasReport* report,
+                     std::vector<Index>* chart_of_face) {
+  const auto t0 = std::chrono::steady_clock::now();
+  // Candidates: merged charts (1b) without and with a cap on their span (a few large charts
+  // leave gaps a square cannot fill), or with merging off the charts as segmented. The
+  // packing's coverage depends on the charts' shapes in ways no estimate predicts well, so
+  // each is packed and the one that covers most is kept (the first among equals).
+  std::vector<double> sides = {-1};
+  if (options.merge_max_stretch > 0) sides = {1e9, 0.35};
+  CornerUVs best;
+  AtlasReport best_rep;
+  std::vector<Index> best_chart;
+  std::exception_ptr failure;
+  for (const double side : sides) {
+    AtlasOptions o = options;
+    if (side >= 0) o.split_below_convexity = std::max(o.split_below_convexity, o.merge_min_convexity);
+    AtlasReport rep;
+    std::vector<Index> chart;
+    CornerUVs uvs;
+    try {
+      uvs = make_layout(mesh, o, side, &rep, &chart);
+    } catch (const InvalidArgument&) {  // bad options, or the charts do not fit
+      if (!failure) failure = std::current_exception();
+      continue;
+    }
+    if (best.empty() || rep.coverage > best_rep.coverage)
+      best = std::move(uvs), best_rep = rep, best_chart = std::move(chart);
+  }
+  if (best.empty()) std::rethrow_exception(failure);
+  best_rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (report) *report = best_rep;
+  if (chart_of_face) *chart_of_face = std::move(best_chart);
+  return best;
 }
 
 double l2_stretch(const TriMesh& mesh, const CornerUVs& uvs) {

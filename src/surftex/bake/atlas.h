@@ -7,6 +7,14 @@
 //     new third vertex, or along two edges), which is what the flattening needs. A nearly
 //     flat chart flattens with little stretch. Then the boundaries are smoothed: a face with
 //     two edges on another chart moves there (within that chart's cone, both staying disks).
+//  1b. Merging (with merge_max_stretch > 0): the charts after step 2's splitting (at
+//     convexity max(split_below_convexity, merge_min_convexity)) are merged pairwise while the
+//     union stays a disk that LSCM flattens without a fold or a self-crossing boundary, with
+//     L2 stretch <= merge_max_stretch and convexity >= merge_min_convexity, and its padded
+//     footprint (convex hull grown by the gutter, estimated at the final scale) is smaller
+//     than its parts' together: every chart costs a gutter around it, which at small
+//     textures eats much of the square. Two layouts are made, without and with a cap on a
+//     merged chart's span (0.35 of the square's side), and the one that covers more is kept.
 //  2. Each chart is flattened with CGAL's LSCM (Levy et al., "Least squares conformal maps
 //     for automatic texture atlas generation", SIGGRAPH 2002; CGAL Surface_mesh_
 //     parameterization), falling back to the orthographic projection on its mean-normal
@@ -16,13 +24,14 @@
 //     bend no other chart fills) is split in two between its two farthest faces (geodesic
 //     Voronoi on the face graph) and the halves flattened again, recursively.
 //  3. Each chart is turned to its smallest bounding box (5-degree steps); the charts' padded
-//     footprints (the cells of a grid of at most 512 x 512 whose centres lie close enough to
+//     footprints (the cells of a 512 x 512 grid whose centres lie close enough to
 //     the chart that two disjoint footprints keep the charts gutter_texels apart) are packed
 //     bottom-left-fill on an occupancy bitmap, largest footprint first, each at the lowest
 //     then leftmost place where one of its four quarter turns meets no occupied cell (charts
 //     nest into each other's concavities), with other orders (longest side, box area,
 //     shortest side, half perimeter) where the first fails; the common scale is the largest
-//     that fits (bisection), and the layout is then scaled up uniformly to fill the square.
+//     that fits (bisection), and the layout is then scaled up to fill the square (u and v by
+//     factors that differ by at most max_anisotropy).
 //
 // The quality measure is Sander et al.'s L2 stretch ("Texture mapping progressive meshes",
 // SIGGRAPH 2001, section 3), normalised so that 1 is an isometry up to one global scale.
@@ -42,12 +51,16 @@ struct AtlasOptions {
   double max_normal_angle_deg = 40;  ///< the normal cone of a chart (half angle)
   double split_below_convexity = 0.7;  ///< charts whose UV area / hull area is lower are split
   Index split_min_faces = 16;          ///< charts with fewer faces are never split
+  double merge_max_stretch = 1.08;     ///< neighbouring charts merge while their L2 stretch stays below (0: never)
+  double merge_min_convexity = 0.8;    ///< ... and their UV area / hull area stays above
+  double max_anisotropy = 1.2;         ///< the final scale-up's u and v factors may differ by this (1: uniform)
 };
 
 struct AtlasReport {
   Index charts = 0;
   Index projected_charts = 0;   ///< flattened by projection (LSCM failed or folded)
   Index split_charts = 0;       ///< charts split in two for being far from convex
+  Index merged_charts = 0;      ///< merges of two neighbouring charts (step 1b)
   double coverage = 0;          ///< the charts' UV area / the unit square
   double l2_stretch = 0;        ///< l2_stretch() of the result
   double density_min = 0, density_max = 0;  ///< per chart sqrt(UV area / 3-D area), / their mean
