@@ -298,12 +298,13 @@ std::vector<int> footprint(const TriMesh& m, const CornerUVs& uvs, const std::ve
 
 }  // namespace
 
-class AtlasOnData : public ::testing::TestWithParam<const char*> {};
+class AtlasOnData : public ::testing::TestWithParam<std::tuple<const char*, int>> {};
 
 TEST_P(AtlasOnData, ChartsDoNotOverlapAndMeetTheTargets) {
-  const TriMesh m = load_mesh(test::data_file(std::string("meshes/") + GetParam()));
+  const char* name = std::get<0>(GetParam());
+  const TriMesh m = load_mesh(test::data_file(std::string("meshes/") + name));
   AtlasOptions o;
-  o.texture_size = 1024;
+  o.texture_size = std::get<1>(GetParam());
   AtlasReport r;
   std::vector<Index> chart;
   const CornerUVs uvs = make_atlas(m, o, &r, &chart);
@@ -318,23 +319,29 @@ TEST_P(AtlasOnData, ChartsDoNotOverlapAndMeetTheTargets) {
   // Gutters: footprints grown by one texel each still touch no other chart, so between two
   // charts' footprints lie at least 2 empty texels.
   const std::vector<int> img = footprint(m, uvs, chart, o.texture_size, 1);
-  EXPECT_EQ(std::count(img.begin(), img.end(), -2), 0) << GetParam();
-  // The target: 60 % (docs/texture-maps.md; the torus knot is the lowest, 0.62).
-  EXPECT_GE(r.coverage, 0.6) << GetParam();
-  EXPECT_GE(r.density_min, 0.8) << GetParam();
-  EXPECT_LE(r.density_max, 1.2) << GetParam();
-  EXPECT_LE(r.l2_stretch, 1.1) << GetParam();
-  EXPECT_GE(r.l2_stretch, 1.0 - 1e-9) << GetParam();
-  std::printf("[ atlas    ] %s: %d faces, %d charts (%d projected), coverage %.3f, L2 stretch %.4f, density %.3f..%.3f\n",
-              GetParam(), m.num_faces(), r.charts, r.projected_charts, r.coverage, r.l2_stretch, r.density_min,
-              r.density_max);
+  EXPECT_EQ(std::count(img.begin(), img.end(), -2), 0) << name << " at " << o.texture_size;
+  // The target: 60 % at every size (docs/texture-maps.md; the lowest is the torus
+  // knot at 256, 0.602).
+  EXPECT_GE(r.coverage, 0.6) << name << " at " << o.texture_size;
+  EXPECT_GE(r.density_min, 0.8) << name << " at " << o.texture_size;
+  EXPECT_LE(r.density_max, 1.2) << name << " at " << o.texture_size;
+  EXPECT_LE(r.l2_stretch, 1.1) << name << " at " << o.texture_size;
+  EXPECT_GE(r.l2_stretch, 1.0 - 1e-9) << name << " at " << o.texture_size;
+  std::printf("[ atlas    ] %s at %d: %d faces, %d charts (%d projected, %d merges), coverage %.3f, L2 stretch %.4f, density %.3f..%.3f\n",
+              name, o.texture_size, m.num_faces(), r.charts, r.projected_charts, r.merged_charts, r.coverage, r.l2_stretch,
+              r.density_min, r.density_max);
   // Deterministic.
-  if (std::string(GetParam()) == "bunny.obj") EXPECT_EQ(make_atlas(m, o), uvs);
+  if (std::string(name) == "bunny.obj" && o.texture_size == 256) EXPECT_EQ(make_atlas(m, o), uvs);
 }
 
 INSTANTIATE_TEST_SUITE_P(Meshes, AtlasOnData,
-                         ::testing::Values("bunny.obj", "sphere.obj", "torus_knot.obj", "elephant.obj", "mech_holes.obj",
-                                           "teapot_unclean.obj"));
+                         ::testing::Combine(::testing::Values("bunny.obj", "sphere.obj", "torus_knot.obj", "elephant.obj",
+                                                              "mech_holes.obj", "teapot_unclean.obj"),
+                                            ::testing::Values(256, 512, 1024)),
+                         [](const ::testing::TestParamInfo<AtlasOnData::ParamType>& info) {  // e.g. bunny_256
+                           const std::string mesh = std::get<0>(info.param);
+                           return mesh.substr(0, mesh.find('.')) + "_" + std::to_string(std::get<1>(info.param));
+                         });
 
 TEST(Atlas, CurvedBandIsSplitIntoDisksThatDoNotOverlap) {
   // A flat ring, 300 degrees of it: one chart by its normal, but a C shape whose hull it fills
