@@ -332,40 +332,31 @@ TEST(Gltf1Ranges, AccessorsAndViewsOutsideTheirBuffersAreRefused) {
   g = Gltf1{};
   g.pos_count = "3";
   EXPECT_NE(refusal(g).find("index 3 is out of range (3 vertices)"), std::string::npos) << refusal(g);
-  // A triangle strip of 2 corners (assimp writes face 0 of an empty array).
-  {
+  // The tetrahedron's file with its primitive in `mode`, of `corners` indices (or none).
+  const auto strip_file = [&](const char* name, const char* mode, const std::string& corners, bool indexed) {
     Gltf1 s;
-    s.idx_count = "2";
+    s.idx_count = corners;
     s.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
     std::string json = gltf1(s);
-    json.replace(json.find(R"("mode":4)"), 8, R"("mode":5)");
-    write_all(d.file("strip.gltf"), json);
-    EXPECT_NE(what_of(d.file("strip.gltf")).find("fewer than 3 corners"), std::string::npos) << what_of(d.file("strip.gltf"));
-  }
+    json.replace(json.find(R"("mode":4)"), 8, mode);
+    if (!indexed) json.erase(json.find(R"(,"indices":"idx")"), 16);
+    write_all(d.file(name), json);
+    return d.file(name);
+  };
+  // A triangle strip of 2 corners (assimp writes face 0 of an empty array).
+  const std::string two = strip_file("strip.gltf", R"("mode":5)", "2", true);
+  EXPECT_NE(what_of(two).find("fewer than 3 corners"), std::string::npos) << what_of(two);
   // Strips and fans of more than one triangle, valid files all: assimp 5.2.5's 1.0 importer reads
   // a face it has not built yet (a null dereference with indices, an ai_assert without; found by
   // fuzzing), so they are refused with what to do. One triangle still reads.
   for (const char* mode : {R"("mode":5)", R"("mode":6)"})
     for (const bool indexed : {true, false}) {
-      Gltf1 s;
-      s.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
-      std::string json = gltf1(s);
-      json.replace(json.find(R"("mode":4)"), 8, mode);
-      if (!indexed) json.erase(json.find(R"(,"indices":"idx")"), 16);
-      write_all(d.file("strips.gltf"), json);
-      EXPECT_NE(what_of(d.file("strips.gltf")).find("triangle strip or fan"), std::string::npos)
-          << mode << indexed << what_of(d.file("strips.gltf"));
-      EXPECT_NE(what_of(d.file("strips.gltf")).find("convert the file to glTF 2.0"), std::string::npos);
+      const std::string f = strip_file("strips.gltf", mode, "12", indexed);
+      EXPECT_NE(what_of(f).find("triangle strip or fan"), std::string::npos) << mode << indexed << what_of(f);
+      EXPECT_NE(what_of(f).find("convert the file to glTF 2.0"), std::string::npos);
     }
-  {
-    Gltf1 s;
-    s.idx_count = "3";
-    s.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
-    std::string json = gltf1(s);
-    json.replace(json.find(R"("mode":4)"), 8, R"("mode":5)");
-    write_all(d.file("one.gltf"), json);
-    EXPECT_EQ(read_mesh_file(d.file("one.gltf")).mesh.num_faces(), 1) << what_of(d.file("one.gltf"));
-  }
+  const std::string one = strip_file("one.gltf", R"("mode":5)", "3", true);
+  EXPECT_EQ(read_mesh_file(one).mesh.num_faces(), 1) << what_of(one);
   // A view without byteLength has 0 bytes in 1.0, as assimp reads it (its ai_assert then aborted).
   g = Gltf1{};
   g.uri = "data:application/octet-stream;base64," + base64(tetra_bytes());
