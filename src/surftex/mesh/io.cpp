@@ -649,16 +649,36 @@ void keep_only_importers_for(Assimp::Importer& importer, const std::string& ext)
     if (b && importer.UnregisterLoader(b) == AI_SUCCESS) delete b;
 }
 
+constexpr std::uintmax_t kMaxObjBytes = std::uintmax_t(1) << 30;  // read_with_assimp: the OBJ copy
+
 void read_with_assimp(const std::string& path, const std::string& ext, const std::string& format,
                       const InputLimits& limits, Soup& soup) {
   Assimp::Importer importer;
   keep_only_importers_for(importer, ext);
   importer.SetIOHandler(new ConfinedIOSystem(path));  // the importer owns it
+  // No material library is read: surftex does not use materials, and assimp 5.2.5's MTL parser
+  // crashed on a hostile library next to the file (found by fuzzing an OBJ whose `mtllib` named
+  // itself). Every "mtllib" in the text is defused ('#' for its 'm', which touches no vertex or
+  // face record) and assimp reads that copy from memory, so it opens no file at all. The copy
+  // costs the file's size in memory, once.
+  std::string obj_text;
+  if (format == "Wavefront OBJ") {
+    const std::uintmax_t size = fs::file_size(path);
+    if (size > kMaxObjBytes)
+      fail(path, "is " + std::to_string(size >> 20) + " MiB, over the " + std::to_string(kMaxObjBytes >> 20) +
+                     " MiB read for OBJ files", "convert it to binary PLY, which is read without a copy");
+    obj_text = read_bytes(path, 0, static_cast<std::size_t>(size));
+    if (obj_text.size() != size) throw IoError("mesh file '" + path + "': could not be read whole; check the file");
+    for (std::size_t p = obj_text.find("mtllib"); p != std::string::npos; p = obj_text.find("mtllib", p + 6)) obj_text[p] = '#';
+  }
   const aiScene* scene = nullptr;
   try {
     // No aiProcess_Triangulate: on malformed meshes it hit an ai_assert that abort()s (Debian's
     // build keeps assertions); polygons are fan-triangulated below, as for PLY and OFF.
-    scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
+    if (format == "Wavefront OBJ")
+      scene = importer.ReadFileFromMemory(obj_text.data(), obj_text.size(), aiProcess_ValidateDataStructure, "obj");
+    else
+      scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
   } catch (const std::exception& e) {
     fail(path, "assimp failed: " + one_line(e.what()), "check that the file is a valid " + format + " file");
   }
