@@ -26,11 +26,6 @@ using SM = CGAL::Surface_mesh<K::Point_3>;
 using VI = SM::Vertex_index;
 namespace SMS = CGAL::Surface_mesh_simplification;
 
-Vec3 normal_of(const TriMesh& m, Index f) {
-  const auto& t = m.faces[f];
-  return cross(m.positions[t[1]] - m.positions[t[0]], m.positions[t[2]] - m.positions[t[0]]);
-}
-
 using Constrained = SM::Property_map<SM::Edge_index, bool>;
 
 bool on_constrained(VI v, const SM& sm, const Constrained& c) {
@@ -88,13 +83,7 @@ TriMesh decimate(const TriMesh& input, const DecimateOptions& opts, std::vector<
   for (Index h = 0; h < conn.num_halfedges(); ++h) {
     const Index o = conn.opposite(h);
     if (o != kNone && o < h) continue;
-    bool keep = o == kNone;
-    if (!keep) {
-      const Vec3 a = normal_of(input, he_face(h)), b = normal_of(input, he_face(o));
-      const double na = norm(a), nb = norm(b);
-      keep = na > 0 && nb > 0 && dot(a, b) < cos_crease * na * nb;
-    }
-    if (!keep) continue;
+    if (o != kNone && !is_crease_edge(input, h, o, cos_crease)) continue;
     const auto hh = sm.halfedge(map[conn.source(h)], map[conn.target(h)]);
     if (hh != SM::null_halfedge()) constrained[sm.edge(hh)] = true;
   }

@@ -340,8 +340,7 @@ SurfaceReference::SurfaceReference(const TriMesh& input, const SurfaceReferenceO
     if (o == kNone) {
       // (in the loops above)
     } else if (h < o) {
-      const Vec3 n1 = face_normal(input, he_face(h)), n2 = face_normal(input, he_face(o));
-      if (norm(n1) > 0 && norm(n2) > 0 && dot(n1, n2) < cos_crease) impl_->crease.segs.push_back(s);
+      if (is_crease_edge(input, h, o, cos_crease)) impl_->crease.segs.push_back(s);
     }
   }
   impl_->border.build();

@@ -1044,10 +1044,7 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   std::optional<TriMesh> simplified;
   std::vector<Index> keep = opts.keep_vertices;  // (numbered as the working copy's vertices)
   if (opts.max_working_faces > 0 && input.num_faces() > working) {
-    for (Index v : keep)
-      if (v < 0 || v >= input.num_vertices())
-        throw InvalidArgument("remesh: keep_vertices has " + std::to_string(v) + ", not a vertex of the input");
-    std::vector<Index> to_copy;
+    std::vector<Index> to_copy;  // (decimate refuses a keep_vertices index out of range)
     simplified = decimate(input, {.target_faces = working, .crease_angle_deg = opts.crease_angle_deg, .keep_vertices = keep},
                           &to_copy);
     for (Index& v : keep) v = to_copy[static_cast<std::size_t>(v)];

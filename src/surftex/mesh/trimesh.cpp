@@ -191,6 +191,11 @@ Vec3 face_normal(const TriMesh& m, Index f) {
   return normalized(cross(m.positions[t[1]] - m.positions[t[0]], m.positions[t[2]] - m.positions[t[0]]));
 }
 
+bool is_crease_edge(const TriMesh& m, Index h, Index o, double cos_angle) {
+  const Vec3 a = face_normal(m, he_face(h)), b = face_normal(m, he_face(o));
+  return norm(a) > 0 && norm(b) > 0 && dot(a, b) < cos_angle;
+}
+
 Topology topology(const TriMesh& m, const Connectivity& c) {
   Topology t;
   Index used = 0;

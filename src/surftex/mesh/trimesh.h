@@ -75,6 +75,9 @@ void bounding_box(const TriMesh& m, Vec3& lo, Vec3& hi);
 Vec3 face_centroid(const TriMesh& m, Index f);
 double face_area(const TriMesh& m, Index f);
 Vec3 face_normal(const TriMesh& m, Index f);  // unit, zero for a degenerate face
+/// Whether the edge between halfedge h and its opposite o is a crease: both faces non-degenerate
+/// and their unit normals' dot product below cos_angle (the cosine of the crease angle).
+bool is_crease_edge(const TriMesh& m, Index h, Index o, double cos_angle);
 
 /// Topological summary of a mesh (manifold meshes only).
 struct Topology {
