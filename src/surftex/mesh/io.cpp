@@ -24,6 +24,7 @@
 #include <new>
 #include <optional>
 #include <sstream>
+#include <string_view>
 #include <unordered_map>
 #include <utility>
 
@@ -605,14 +606,14 @@ void check_gltf(const std::string& path, std::uintmax_t size, const InputLimits&
 
 /// OBJ has no counts: one pass over its lines counts `v` records and the triangles of the `f`
 /// records (n - 2 for an n-gon), so that a huge file is refused before assimp parses it.
-void check_obj_counts(const std::string& path, const InputLimits& limits) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("mesh file '" + path + "': cannot be opened for reading; check its permissions");
-  std::string line;
+void check_obj_counts(const std::string& path, std::string_view text, const InputLimits& limits) {
   std::uintmax_t vertices = 0, faces = 0;
-  while (std::getline(in, line)) {
+  for (std::size_t begin = 0; begin < text.size();) {
+    const std::size_t end = std::min(text.find('\n', begin), text.size());
+    const std::string_view line = text.substr(begin, end - begin);
+    begin = end + 1;
     const std::size_t p = line.find_first_not_of(" \t");
-    if (p == std::string::npos || p + 1 >= line.size() || (line[p + 1] != ' ' && line[p + 1] != '\t')) continue;
+    if (p == std::string_view::npos || p + 1 >= line.size() || (line[p + 1] != ' ' && line[p + 1] != '\t')) continue;
     if (line[p] == 'v') {
       ++vertices;
     } else if (line[p] == 'f') {
@@ -649,34 +650,38 @@ void keep_only_importers_for(Assimp::Importer& importer, const std::string& ext)
     if (b && importer.UnregisterLoader(b) == AI_SUCCESS) delete b;
 }
 
-constexpr std::uintmax_t kMaxObjBytes = std::uintmax_t(1) << 30;  // read_with_assimp: the OBJ copy
+constexpr std::uintmax_t kMaxObjBytes = std::uintmax_t(1) << 30;  // read_obj_text: the copy
 
+/// An OBJ's whole text, read once: its counts are checked on it and assimp parses it from
+/// memory (read_with_assimp). Files over kMaxObjBytes are refused (the copy).
+std::string read_obj_text(const std::string& path, std::uintmax_t size) {
+  if (size > kMaxObjBytes)
+    fail(path, "is " + std::to_string(size >> 20) + " MiB, over the " + std::to_string(kMaxObjBytes >> 20) +
+                   " MiB read for OBJ files", "convert it to binary PLY, which is read without a copy");
+  std::string text = read_bytes(path, 0, static_cast<std::size_t>(size));
+  if (text.size() != size) throw IoError("mesh file '" + path + "': could not be read whole; check the file");
+  return text;
+}
+
+/// `obj_text`: the OBJ's text (read_obj_text) for an OBJ, else null.
 void read_with_assimp(const std::string& path, const std::string& ext, const std::string& format,
-                      const InputLimits& limits, Soup& soup) {
+                      const InputLimits& limits, Soup& soup, std::string* obj_text) {
   Assimp::Importer importer;
   keep_only_importers_for(importer, ext);
   importer.SetIOHandler(new ConfinedIOSystem(path));  // the importer owns it
   // No material library is read: surftex does not use materials, and assimp 5.2.5's MTL parser
   // crashed on a hostile library next to the file (found by fuzzing an OBJ whose `mtllib` named
   // itself). Every "mtllib" in the text is defused ('#' for its 'm', which touches no vertex or
-  // face record) and assimp reads that copy from memory, so it opens no file at all. The copy
-  // costs the file's size in memory, once.
-  std::string obj_text;
-  if (format == "Wavefront OBJ") {
-    const std::uintmax_t size = fs::file_size(path);
-    if (size > kMaxObjBytes)
-      fail(path, "is " + std::to_string(size >> 20) + " MiB, over the " + std::to_string(kMaxObjBytes >> 20) +
-                     " MiB read for OBJ files", "convert it to binary PLY, which is read without a copy");
-    obj_text = read_bytes(path, 0, static_cast<std::size_t>(size));
-    if (obj_text.size() != size) throw IoError("mesh file '" + path + "': could not be read whole; check the file");
-    for (std::size_t p = obj_text.find("mtllib"); p != std::string::npos; p = obj_text.find("mtllib", p + 6)) obj_text[p] = '#';
-  }
+  // face record) and assimp reads the text from memory, so it opens no file at all.
+  if (obj_text)
+    for (std::size_t p = obj_text->find("mtllib"); p != std::string::npos; p = obj_text->find("mtllib", p + 6))
+      (*obj_text)[p] = '#';
   const aiScene* scene = nullptr;
   try {
     // No aiProcess_Triangulate: on malformed meshes it hit an ai_assert that abort()s (Debian's
     // build keeps assertions); polygons are fan-triangulated below, as for PLY and OFF.
-    if (format == "Wavefront OBJ")
-      scene = importer.ReadFileFromMemory(obj_text.data(), obj_text.size(), aiProcess_ValidateDataStructure, "obj");
+    if (obj_text)
+      scene = importer.ReadFileFromMemory(obj_text->data(), obj_text->size(), aiProcess_ValidateDataStructure, "obj");
     else
       scene = importer.ReadFile(path, aiProcess_ValidateDataStructure);
   } catch (const std::exception& e) {
@@ -778,8 +783,12 @@ MeshData read_mesh_file(const std::string& path, const InputLimits& limits, Mesh
   } else if (r.format == "off") {
     read_off(path, size, limits, soup);
   } else {
-    if (r.format == "obj") check_obj_tail(path, size);
-    if (r.format == "obj") check_obj_counts(path, limits);
+    std::string obj_text;
+    if (r.format == "obj") {
+      check_obj_tail(path, size);
+      obj_text = read_obj_text(path, size);
+      check_obj_counts(path, obj_text, limits);
+    }
     if (r.format == "stl") check_stl(path, size, limits);
     if (r.format == "glb") check_glb(path, size, limits);
     if (r.format == "gltf") check_gltf(path, size, limits);
@@ -788,7 +797,7 @@ MeshData read_mesh_file(const std::string& path, const InputLimits& limits, Mesh
     std::string name = r.format;
     for (const auto& [k, v] : names)
       if (r.format == k) name = v;
-    read_with_assimp(path, ext.substr(1), name, limits, soup);
+    read_with_assimp(path, ext.substr(1), name, limits, soup, r.format == "obj" ? &obj_text : nullptr);
   }
   check_counts(path, soup.positions.size(), soup.triangles.size(), limits, "the file");
 
