@@ -20,9 +20,10 @@ FACES=${FACES:-24000}
 SAMPLE_MAX=${SAMPLE_MAX:-128}
 QUERIES=${QUERIES:-8000}
 METHODS=${METHODS:-"paper greedy no-replacement random-init wei-levoy triplanar"}
-# Configurations beyond the methods: ";"-separated "LABEL=FLAGS" (the paper's method plus FLAGS,
-# shown as LABEL), e.g. the coherence bias of docs/method.md ("Structure").
-VARIANTS=${VARIANTS-"coherent=--coherence 1 --passes 2"}
+# Configurations beyond the methods: ";"-separated "LABEL=FLAGS", shown as LABEL: the paper's
+# method plus FLAGS, or FLAGS alone where they name a --method; e.g. the coherence bias and the
+# appearance space of docs/method.md ("Structure").
+VARIANTS=${VARIANTS-"coherent=--coherence 1 --passes 2;appearance=--method appearance --coherence 1 --passes 2 --neighbourhood 36"}
 TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
 MESHES=${MESHES:-"bunny mech_holes"}
 MESH_TEXTURES=${MESH_TEXTURES:-"burlwood walnut_burl"}
@@ -78,11 +79,17 @@ run_case() {
   echo "report: $group $method ($(( $(date +%s) - t0 )) s, $(( $(date +%s) - t_start )) s total)"
 }
 
+# variant_flags "LABEL=FLAGS" -> the method flags of the variant
+variant_flags() {
+  local f=${1#*=}
+  if [[ " $f " == *" --method "* ]]; then echo "$f"; else echo "--method paper $f"; fi
+}
+
 for t in $TEXTURES; do
   note=$(prepare_sample "$t")
   printf 'group\tplane/%s\t%s: planar %d x %d\t%s\t%s\n' "$t" "$t" "$PLANE" "$PLANE" "img/${t}_sample.png" "$note" >> "$M"
   for m in $METHODS; do run_case "plane/$t" "$m" "$R/img/${t}_sample.png" "--method $m" --plane "$PLANE"; done
-  for v in "${variants[@]}"; do run_case "plane/$t" "${v%%=*}" "$R/img/${t}_sample.png" "--method paper ${v#*=}" --plane "$PLANE"; done
+  for v in "${variants[@]}"; do run_case "plane/$t" "${v%%=*}" "$R/img/${t}_sample.png" "$(variant_flags "$v")" --plane "$PLANE"; done
 done
 for mesh in $MESHES; do
   for t in $MESH_TEXTURES; do
@@ -91,7 +98,7 @@ for mesh in $MESHES; do
       "render of the PLY; metrics on the PLY (hierarchy rebuilt from the face numbering)" >> "$M"
     for m in $METHODS; do run_case "$mesh/$t" "$m" "$R/img/${t}_sample.png" "--method $m" --mesh "$DATA/meshes/$mesh.obj" --faces "$FACES"; done
     for v in "${variants[@]}"; do
-      run_case "$mesh/$t" "${v%%=*}" "$R/img/${t}_sample.png" "--method paper ${v#*=}" --mesh "$DATA/meshes/$mesh.obj" --faces "$FACES"
+      run_case "$mesh/$t" "${v%%=*}" "$R/img/${t}_sample.png" "$(variant_flags "$v")" --mesh "$DATA/meshes/$mesh.obj" --faces "$FACES"
     done
   done
 done
