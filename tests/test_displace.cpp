@@ -24,6 +24,7 @@
 #include "surftex/mesh/displace.h"
 #include "surftex/mesh/io.h"
 #include "surftex/mesh/remesh.h"
+#include "surftex/mesh/repair.h"
 #include "surftex/pyramid/pyramid.h"
 #include "test_util.h"
 
@@ -165,6 +166,40 @@ TEST(Displace, OpenHemisphereKeepsItsRim) {
   EXPECT_LE(disp.max_pct, 0.3);
   EXPECT_LT(disp.max_pct, plain.max_pct);
   EXPECT_EQ(ref.flipped_faces(b.displaced.finest().mesh), 0);
+}
+
+// A scan with small holes (issue 19, item 4): the bunny with two 3-vertex holes (one face
+// removed each), a 4-vertex hole (two faces) and the hole left by a vertex's fan. Loops shorter
+// than a few base edges keep some of their vertices in the base (remesh.h); without that, CGAL
+// slid a 3-vertex hole's vertices together (base 0.0-0.2 degrees, finest 0.0-1.8 at 50k faces).
+// Every level keeps four holes, their rims on the input's, and no sliver.
+TEST(Displace, ScanWithTinyHolesHasNoSlivers) {
+  TriMesh input = load("bunny");
+  const Connectivity c0(input);
+  std::vector<char> drop(static_cast<std::size_t>(input.num_faces()), 0);
+  drop[100] = drop[2000] = 1;
+  drop[500] = 1;
+  drop[static_cast<std::size_t>(c0.across(3 * 500))] = 1;
+  const Index v = input.faces[3000][0];
+  for (Index f = 0; f < input.num_faces(); ++f)
+    for (Index w : input.faces[static_cast<std::size_t>(f)]) drop[static_cast<std::size_t>(f)] |= (w == v);
+  std::vector<std::array<Index, 3>> kept;
+  for (Index f = 0; f < input.num_faces(); ++f)
+    if (!drop[static_cast<std::size_t>(f)]) kept.push_back(input.faces[static_cast<std::size_t>(f)]);
+  input.faces = kept;
+  remove_unreferenced_vertices(input);
+  ASSERT_EQ(Connectivity(input).num_boundary_loops(), 4);
+  const SurfaceReference ref(input);
+  for (const auto& [finest, K] : {std::pair<std::int64_t, int>{20000, 3}, {50000, 4}, {100000, 4}}) {
+    const Built b = build(input, ref, finest, K);
+    EXPECT_GE(compute_mesh_stats(b.base).min_angle_deg, 10.0) << finest;
+    const TriMesh& m = b.displaced.finest().mesh;
+    EXPECT_EQ(Connectivity(m).num_boundary_loops(), 4) << finest;
+    EXPECT_LE(boundary_off_input_boundary(m, input), 1e-9 * ref.diagonal()) << finest;
+    const SurfaceFit fit = measure_surface_fit(ref, m, FidelityOptions{20000, 1});
+    EXPECT_GE(fit.min_angle_deg, 5.0) << finest;
+    EXPECT_LE(fit.flipped_faces, fit.faces / 100) << finest;
+  }
 }
 
 // mech_holes' four hole rims: every boundary vertex of every level on the input's rims.
