@@ -69,7 +69,7 @@ constexpr std::int64_t kWorkingFacesPerTargetFace = 64;  // RemeshOptions::max_w
 // at 781, 3,906 and 15,625 target faces), and 17 of those 18 cases needed a second run.
 constexpr double kCgalLengthFactor = 1.075;
 // Boundary loops shorter than this many target edge lengths keep some of their vertices
-// (pin_short_border_loops).
+// (pin_short_loops).
 constexpr double kShortLoopLengths = 8;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -1032,40 +1032,36 @@ void snap_border_to_input(SM& mesh, const SM& src) {
     if (mesh.is_border(v)) mesh.point(v) = tree.closest_point(mesh.point(v));
 }
 
-// A boundary loop shorter than a few target edges (a scan's small hole) has no room for border
-// edges of length L: CGAL's collapses and its relaxation along the loop's chords slid the three
-// vertices of a 3-vertex hole in the bunny together (0.1 degree base faces, 1.8 degrees at the
-// finest level; issue 19, item 4). Such a loop keeps max(3, perimeter / L) of its vertices,
-// evenly spaced by arc length, exactly where they are (pinned like RemeshOptions::keep_vertices);
-// its other vertices may still be collapsed into them.
-void pin_short_border_loops(SM& sm, double L) {
+// A boundary loop or a closed crease loop shorter than a few target edges (a scan's small hole,
+// the crease ring round a teapot's knob) has no room for constrained edges of length L: CGAL's
+// collapses and its relaxation along the loop's chords slid the three vertices of a 3-vertex
+// hole in the bunny together (0.0004-degree base faces, 0.002 degrees at the finest level;
+// issue 19, item 4), and two vertices of teapot_unclean's 4 L knob crease to 0.006 apart. Such a
+// loop keeps max(3, perimeter / L) of its vertices, evenly spaced by arc length, exactly where
+// they are (pinned like RemeshOptions::keep_vertices); its other vertices may still be
+// collapsed into them.
+void pin_short_loops(SM& sm, const CreaseMap& crease, double L) {
   const double max_perimeter = kShortLoopLengths * L;
-  std::vector<HI> loop;
-  std::vector<double> arc;  // arc length at the source of each halfedge of the loop
-  std::vector<char> seen(sm.number_of_halfedges(), 0);
   std::vector<VI> pins;
-  for (HI h0 : sm.halfedges()) {
-    if (!sm.is_border(h0) || seen[h0.idx()]) continue;
-    loop.clear();
-    arc.clear();
-    double perimeter = 0;
-    HI h = h0;
-    do {
-      seen[h.idx()] = 1;
-      loop.push_back(h);
-      arc.push_back(perimeter);
-      perimeter += std::sqrt(CGAL::squared_distance(sm.point(sm.source(h)), sm.point(sm.target(h))));
-      h = sm.next(h);
-    } while (h != h0);
-    if (!(perimeter < max_perimeter)) continue;
+  std::vector<VI> loop;
+  std::vector<double> arc;  // arc length at each vertex of the loop
+  auto consider = [&]() {
     const std::size_t n = loop.size();
+    arc.assign(n, 0);
+    double perimeter = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      arc[i] = perimeter;
+      perimeter += std::sqrt(CGAL::squared_distance(sm.point(loop[i]), sm.point(loop[(i + 1) % n])));
+    }
+    if (!(perimeter < max_perimeter)) return;
     const std::size_t keep = std::min(n, std::max<std::size_t>(3, static_cast<std::size_t>(std::lround(perimeter / L))));
     if (keep == n) {
-      for (HI e : loop) pins.push_back(sm.source(e));
-      continue;
+      pins.insert(pins.end(), loop.begin(), loop.end());
+      return;
     }
     // The loop vertices nearest the arc lengths a + k * perimeter / keep, for the start a (one of
     // at most 64 loop vertices) whose choice has the largest smallest gap along the loop.
+    auto at = [&](std::size_t j) { return arc[j % n] + perimeter * static_cast<double>(j / n); };  // unrolled
     std::vector<std::size_t> pick, best;
     double best_gap = -1;
     const std::size_t step = std::max<std::size_t>(1, n / 64);
@@ -1074,20 +1070,57 @@ void pin_short_border_loops(SM& sm, double L) {
       std::size_t i = s0;
       for (std::size_t k = 0; k < keep; ++k) {
         const double t = arc[s0] + perimeter * static_cast<double>(k) / static_cast<double>(keep);
-        auto at = [&](std::size_t j) { return j < n ? arc[j] : arc[j - n] + perimeter; };  // unrolled twice
         while (i + 1 < s0 + n && std::abs(at(i + 1) - t) <= std::abs(at(i) - t)) ++i;
         if (pick.empty() || pick.back() != i) pick.push_back(i);
       }
       double gap = std::numeric_limits<double>::infinity();
-      for (std::size_t k = 0; k < pick.size(); ++k) {
-        const double a = pick[k] < n ? arc[pick[k]] : arc[pick[k] - n] + perimeter;
-        const std::size_t nk = k + 1 < pick.size() ? pick[k + 1] : pick[0] + n;
-        const double b = nk < n ? arc[nk] : nk < 2 * n ? arc[nk - n] + perimeter : arc[nk - 2 * n] + 2 * perimeter;
-        gap = std::min(gap, b - a);
-      }
+      for (std::size_t k = 0; k < pick.size(); ++k)
+        gap = std::min(gap, at(k + 1 < pick.size() ? pick[k + 1] : pick[0] + n) - at(pick[k]));
       if (gap > best_gap) best_gap = gap, best = pick;
     }
-    for (std::size_t j : best) pins.push_back(sm.source(loop[j % n]));
+    for (std::size_t j : best) pins.push_back(loop[j % n]);
+  };
+  // Boundary loops.
+  std::vector<char> seen(sm.number_of_halfedges(), 0);
+  for (HI h0 : sm.halfedges()) {
+    if (!sm.is_border(h0) || seen[h0.idx()]) continue;
+    loop.clear();
+    HI h = h0;
+    do {
+      seen[h.idx()] = 1;
+      loop.push_back(sm.source(h));
+      h = sm.next(h);
+    } while (h != h0);
+    consider();
+  }
+  // Closed crease loops: cycles of crease edges (not borders) through vertices on exactly two.
+  auto crease_degree = [&](VI v) {
+    int d = 0;
+    for (HI h : sm.halfedges_around_target(sm.halfedge(v))) d += crease[sm.edge(h)] && !sm.is_border(sm.edge(h));
+    return d;
+  };
+  std::vector<char> done(sm.number_of_edges(), 0);
+  for (EI e0 : sm.edges()) {
+    if (!crease[e0] || sm.is_border(e0) || done[e0.idx()]) continue;
+    loop.clear();
+    HI h = sm.halfedge(e0);
+    bool closed = false;
+    while (true) {
+      done[sm.edge(h).idx()] = 1;
+      loop.push_back(sm.source(h));
+      const VI v = sm.target(h);
+      if (v == loop.front()) {
+        closed = true;
+        break;
+      }
+      if (crease_degree(v) != 2) break;
+      HI next = SM::null_halfedge();
+      for (HI g : sm.halfedges_around_target(sm.halfedge(v)))  // (g ends at v: its opposite leaves it)
+        if (sm.edge(g) != sm.edge(h) && crease[sm.edge(g)] && !sm.is_border(sm.edge(g))) next = sm.opposite(g);
+      if (next == SM::null_halfedge() || done[sm.edge(next).idx()]) break;
+      h = next;
+    }
+    if (closed && crease_degree(loop.front()) == 2) consider();
   }
   if (pins.empty()) return;
   PinMap pin = sm.add_property_map<VI, bool>(kPinProperty, false).first;
@@ -1145,10 +1178,10 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   if (!(area > 0)) throw TopologyError("remesh: the input mesh has zero area");
   const double target = static_cast<double>(opts.target_faces);
   const double L0 = std::sqrt(4.0 * area / (std::sqrt(3.0) * target));
-  pin_short_border_loops(src, L0);
   CreaseMap src_crease = src.add_property_map<EI, bool>(kCreaseProperty, false).first;
   if (opts.keep_sharp_creases)
     rep.crease_edges = mark_creases(src, src_crease, opts.crease_angle_deg, opts.crease_min_length * L0);
+  pin_short_loops(src, src_crease, L0);
   FaceTree src_tree(faces(src).first, faces(src).second, src);
   src_tree.accelerate_distance_queries();
 
