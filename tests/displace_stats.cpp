@@ -8,6 +8,7 @@
 // by their distance to the input (red: >= 0.5 % of the diagonal); SURFTEX_RAY_FACTOR sets
 // SurfaceReferenceOptions::max_ray_factor; SURFTEX_DEBUG=1 prints the worst face and thinnest
 // triangle of each displaced level to stderr.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -90,6 +91,46 @@ int main(int argc, char** argv) {
             const double d = distance(ref.closest_point(c), c);
             if (d > worst) worst = d, wf = f;
           }
+          if (std::getenv("SURFTEX_DEBUG")[0] == '2') {
+            // The farthest faces, one per neighbourhood (3 finest edges), with their vertices'
+            // distances to the input and levels.
+            std::vector<std::pair<double, Index>> fd;
+            for (Index f = 0; f < fm.num_faces(); ++f) {
+              const Vec3 c = face_centroid(fm, f);
+              fd.emplace_back(distance(ref.closest_point(c), c), f);
+            }
+            std::sort(fd.begin(), fd.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+            std::vector<Vec3> shown;
+            const Connectivity fc(fm);
+            auto lvl = [&](Index v) { for (int k = 0; k < H.num_levels(); ++k) if (v < H.level(k).mesh.num_vertices()) return k; return -1; };
+            for (int k = 1; k < H.num_levels(); ++k) {
+              const TriMesh& lm = H.level(k).mesh;
+              int off = 0;
+              double mx = 0;
+              for (Index v = H.level(k - 1).mesh.num_vertices(); v < lm.num_vertices(); ++v) {
+                const double dv = distance(ref.closest_point(lm.positions[v]), lm.positions[v]) / ref.diagonal();
+                off += dv > 0.002;
+                mx = std::max(mx, dv);
+              }
+              std::fprintf(stderr, "  level %d: %d new vertices off the input by > 0.2 %%, max %.3f %%\n", k, off, 100 * mx);
+            }
+            for (const auto& [d, f] : fd) {
+              if (shown.size() >= 12 || d < 0.003 * ref.diagonal()) break;
+              const Vec3 c = face_centroid(fm, f);
+              bool near = false;
+              for (const Vec3& q : shown) near = near || distance(q, c) < 0.03 * ref.diagonal();
+              if (near) continue;
+              shown.push_back(c);
+              const auto& t = fm.faces[f];
+              std::fprintf(stderr, "  far face %.3f %% at (%.4g %.4g %.4g), closest (%.4g %.4g %.4g):", 100 * d / ref.diagonal(), c.x, c.y, c.z,
+                           ref.closest_point(c).x, ref.closest_point(c).y, ref.closest_point(c).z);
+              for (Index v : t)
+                std::fprintf(stderr, " v%d L%d b%d d%.3f%%", v, lvl(v), (int)fc.is_boundary_vertex(v),
+                             100 * distance(ref.closest_point(fm.positions[v]), fm.positions[v]) / ref.diagonal());
+              std::fprintf(stderr, " edges %.3g %.3g %.3g\n", distance(fm.positions[t[0]], fm.positions[t[1]]),
+                           distance(fm.positions[t[1]], fm.positions[t[2]]), distance(fm.positions[t[2]], fm.positions[t[0]]));
+            }
+          }
           const auto& t = fm.faces[wf];
           std::fprintf(stderr, "  worst centroid %.3f %% at face %d (%g %g %g), vertices %d %d %d, edges %.4g %.4g %.4g\n",
                        100 * worst / ref.diagonal(), wf, face_centroid(fm, wf).x, face_centroid(fm, wf).y,
@@ -137,8 +178,10 @@ int main(int argc, char** argv) {
           FaceSignal col(fm.num_faces());
           for (Index f = 0; f < fm.num_faces(); ++f) {
             const Vec3 c = face_centroid(fm, f);
-            const float t = static_cast<float>(std::min(1.0, distance(ref.closest_point(c), c) / (0.005 * ref.diagonal())));
+            Vec3 n_in;
+            const float t = static_cast<float>(std::min(1.0, distance(ref.closest_point(c, &n_in), c) / (0.005 * ref.diagonal())));
             col[f] = {1.0f, 1.0f - t, 1.0f - t};
+            if (!(dot(face_normal(fm, f), n_in) > 0)) col[f] = {0.1f, 0.3f, 1.0f};  // flipped: blue
           }
           for (double az : {35.0, 215.0}) {
             RenderOptions opt;

@@ -492,6 +492,13 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
   std::vector<Index> slot(static_cast<std::size_t>(nnew), kNone), list, slivers;
   std::vector<Vec3> extra, extra_n;
   std::vector<char> extra_ok;
+  // Vertices left off the input (movable == 2: kept at their domain point, because the ray's
+  // hit folded a face or the closest point was far). Left there, the faces around them stand
+  // off the input by up to a coarse edge (the largest result -> input distances of the bunny,
+  // elephant and mech_holes). Each round first tries to put them on the input (SNAP below).
+  std::vector<char> off(static_cast<std::size_t>(nnew), 0);
+  for (Index i = 0; i < nnew; ++i) off[static_cast<std::size_t>(i)] = movable[static_cast<std::size_t>(i)] == 2;
+  constexpr double kSnapAngle = 6, kSnapReach = 2;
   Index accepted = 0;
   // After `rounds` rounds over all movable vertices, up to kSliverRounds more over the vertices
   // of faces still below kSliver (few; moves never make new ones, and there the steps shrink
@@ -560,10 +567,72 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
     // the candidate that gives the largest smallest angle wins; elsewhere the Lloyd step, when
     // it is acceptable.
     Index moved = 0;
+    // The ring of vertex v with v at q: its smallest angle before and after, and how many of its
+    // faces are folded before and after (against the domain and against the input normal nq,
+    // as the displacement's guard judges it).
+    struct RingTest {
+      double before = 180, after = 180;
+      int against_before = 0, against_after = 0;
+    };
+    auto ring_test = [&](std::size_t s, Index v, const Vec3& q, const Vec3& nq) {
+      RingTest R;
+      for (Index r = start[s]; r < start[s + 1]; ++r) {
+        const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
+        Vec3 x[3], y[3];
+        for (int i = 0; i < 3; ++i) x[i] = y[i] = fine.positions[t[i]];
+        for (int i = 0; i < 3; ++i)
+          if (t[i] == v) y[i] = q;
+        R.before = std::min(R.before, tri_min_angle_deg(x[0], x[1], x[2]));
+        R.after = std::min(R.after, tri_min_angle_deg(y[0], y[1], y[2]));
+        const Vec3 n_dom = domain_normal[static_cast<std::size_t>(ring[static_cast<std::size_t>(r)])];
+        const Vec3 nx = cross(x[1] - x[0], x[2] - x[0]), ny = cross(y[1] - y[0], y[2] - y[0]);
+        R.against_before += !(dot(nx, n_dom) > 0) && !(dot(nx, nq) > 0);
+        R.against_after += !(dot(ny, n_dom) > 0) && !(dot(ny, nq) > 0);
+      }
+      return R;
+    };
     for (Index j = 0; j < todo; ++j) {
       const std::size_t s = static_cast<std::size_t>(vertex(j));
       const Index v = nvc + static_cast<Index>(s);
       const Vec3 p = fine.positions[v];
+      // SNAP: a vertex off the input goes onto it, at the closest input point of where it is, of
+      // the ring's Lloyd target or mean, or of 8 points around it at a quarter of the ring's
+      // mean edge, whichever folds no more of its faces and gives the largest smallest angle,
+      // when that is kSnapAngle or more (or no lower than before); within kSnapReach mean edges.
+      // Serial, in index order, against the positions as they are by then (the same on any
+      // number of threads); they are few (kept vertices: 0.1-0.6 % of the new ones on data/).
+      if (off[s]) {
+        const Frame F = frame(s);
+        if (F.ok) {
+          Vec3 pts[11];
+          pts[0] = p, pts[1] = F.c, pts[2] = F.u;
+          const Vec3 e1 = normalized(std::abs(F.n.x) < 0.9 ? cross(F.n, Vec3{1, 0, 0}) : cross(F.n, Vec3{0, 1, 0}));
+          const Vec3 e2 = cross(F.n, e1);
+          for (int k = 0; k < kDirs; ++k) {
+            const double a = 2 * kPiValue * k / kDirs;
+            pts[3 + k] = p + (0.25 * F.edge) * (std::cos(a) * e1 + std::sin(a) * e2);
+          }
+          bool found = false;
+          double best_after = 0;
+          Vec3 best_q;
+          double before = 180;
+          for (const Vec3& x : pts) {
+            Vec3 nq;
+            const Vec3 q = I.closest(x, &nq);
+            if (distance(p, q) > kSnapReach * F.edge) continue;
+            const RingTest R = ring_test(s, v, q, nq);
+            before = R.before;
+            if (R.against_after > R.against_before) continue;
+            if (!found || R.after > best_after) found = true, best_after = R.after, best_q = q;
+          }
+          if (found && (best_after >= kSnapAngle || best_after >= before)) {
+            fine.positions[v] = best_q;
+            off[s] = 0;
+            ++moved;
+            continue;
+          }
+        }
+      }
       const int n_cand = sliver[s] ? 1 + kExtra : 1;
       int best = -1;
       double best_after = 0;
@@ -573,23 +642,10 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
         if (!(k == 0 ? cand0_ok[s] : extra_ok[o])) continue;
         const Vec3 q = k == 0 ? cand0[s] : extra[o], nq = k == 0 ? cand0_n[s] : extra_n[o];
         if (p == q || distance(p, q) > F_edge[s]) continue;  // (a jump to another sheet)
-        double before = 180, after = 180;
-        int against_before = 0, against_after = 0;
-        for (Index r = start[s]; r < start[s + 1]; ++r) {
-          const auto& t = fine.faces[ring[static_cast<std::size_t>(r)]];
-          Vec3 x[3], y[3];
-          for (int i = 0; i < 3; ++i) x[i] = y[i] = fine.positions[t[i]];
-          for (int i = 0; i < 3; ++i)
-            if (t[i] == v) y[i] = q;
-          before = std::min(before, tri_min_angle_deg(x[0], x[1], x[2]));
-          after = std::min(after, tri_min_angle_deg(y[0], y[1], y[2]));
-          // Folded as the displacement's guard judges it: against the domain and the input.
-          const Vec3 n_dom = domain_normal[static_cast<std::size_t>(ring[static_cast<std::size_t>(r)])];
-          const Vec3 nx = cross(x[1] - x[0], x[2] - x[0]), ny = cross(y[1] - y[0], y[2] - y[0]);
-          against_before += !(dot(nx, n_dom) > 0) && !(dot(nx, nq) > 0);
-          against_after += !(dot(ny, n_dom) > 0) && !(dot(ny, nq) > 0);
-        }
-        if (against_after > against_before) continue;
+        // (folded as the displacement's guard judges it: against the domain and the input)
+        const RingTest R = ring_test(s, v, q, nq);
+        const double before = R.before, after = R.after;
+        if (R.against_after > R.against_before) continue;
         if (tip[s] && !(before < kTipSliver && after > before)) continue;  // (a tip stays, see kTip)
         if (after < before && after < kGoodAngle) continue;
         if (k >= 3 && k <= 4 && !(after > before)) continue;  // (off the input: only to open a sliver)
@@ -598,6 +654,7 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
       }
       if (best >= 0) {
         fine.positions[v] = best_q;
+        if (best != 3 && best != 4) off[s] = 0;  // (the other candidates are on the input)
         ++moved;
       }
     }
@@ -743,7 +800,7 @@ std::vector<char> SurfaceReference::displace(const TriMesh& coarse, const Connec
     std::vector<char> movable(static_cast<std::size_t>(nnew));
     for (Index i = 0; i < nnew; ++i) {
       const char k = kind[static_cast<std::size_t>(i)];
-      movable[static_cast<std::size_t>(i)] = k == kRay || k == kClosest || k == kKept;
+      movable[static_cast<std::size_t>(i)] = k == kRay || k == kClosest ? 1 : k == kKept ? 2 : 0;
     }
     rep.relaxed = relax_new_vertices(I, fine, nvc, movable, n0, I.opts.relax_rounds);
   }
