@@ -6,8 +6,10 @@
 // picks meshes (default: every mesh of data/meshes); SURFTEX_DUMP=DIR writes each displaced
 // finest level as an OBJ there; SURFTEX_RENDER=DIR renders both finest levels with faces coloured
 // by their distance to the input (red: >= 0.5 % of the diagonal); SURFTEX_RAY_FACTOR sets
-// SurfaceReferenceOptions::max_ray_factor; SURFTEX_DEBUG=1 prints the worst face and thinnest
-// triangle of each displaced level to stderr.
+// SurfaceReferenceOptions::max_ray_factor, SURFTEX_RELAX relax_rounds, SURFTEX_SNAP=0 snap_kept off,
+// SURFTEX_TIP_ROUNDS / SURFTEX_TIP_PCT / SURFTEX_TIP_SPACING the SurfaceFitOptions; SURFTEX_DEBUG=1 prints the worst face and thinnest
+// triangle of each displaced level to stderr, SURFTEX_DEBUG=2 also the farthest faces (with their
+// vertices' distances to the input) and the new vertices off the input per level.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
       SurfaceReferenceOptions so;
       if (const char* v = std::getenv("SURFTEX_RAY_FACTOR")) so.max_ray_factor = std::atof(v);
       if (const char* v = std::getenv("SURFTEX_RELAX")) so.relax_rounds = std::atoi(v);
+      if (const char* v = std::getenv("SURFTEX_SNAP")) so.snap_kept = std::atoi(v) != 0;
       const SurfaceReference ref(input, so);
       RemeshReport rr;
       remesh_to_base(input, ro, &rr);

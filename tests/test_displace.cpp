@@ -181,6 +181,38 @@ TEST(Displace, MechHolesRimsStayOnTheInputRims) {
   EXPECT_GT(boundary, 0);
 }
 
+// Vertices the fold guard leaves at their domain point (off the input by up to a coarse edge)
+// are put back on the input by the relaxation (SNAP), wherever that folds no face: on
+// mech_holes (the remesher's base, 20,000 finest faces, K = 3) the finest level's vertices off
+// the input by more than 0.2 % of the diagonal go from 33 (snap_kept off) to 10, and the
+// result -> input max, which those vertices set, from 3.04 to 2.52 %.
+TEST(Displace, KeptVerticesGoBackOntoTheInput) {
+  const TriMesh input = load("mech_holes");
+  auto off_input = [](const SurfaceReference& ref, const TriMesh& m, Index from) {
+    Index n = 0;
+    for (Index v = from; v < m.num_vertices(); ++v) n += distance(ref.closest_point(m.positions[v]), m.positions[v]) > 0.002 * ref.diagonal();
+    return n;
+  };
+  SurfaceReferenceOptions so;
+  so.snap_kept = false;
+  const SurfaceReference ref0(input, so), ref(input);
+  const Built b0 = build(input, ref0, 20000, 3), b = build(input, ref, 20000, 3);
+  Index kept = 0;
+  for (const DisplaceReport& r : b.reports) kept += r.kept;
+  const Index nvb = b.base.num_vertices();
+  const Index off0 = off_input(ref0, b0.displaced.finest().mesh, nvb), off = off_input(ref, b.displaced.finest().mesh, nvb);
+  const Fidelity f0 = measure_fidelity(ref0, b0.displaced.finest().mesh, FidelityOptions{50000, 1});
+  const Fidelity f = measure_fidelity(ref, b.displaced.finest().mesh, FidelityOptions{50000, 1});
+  SCOPED_TRACE("kept " + std::to_string(kept) + ", off the input " + std::to_string(off0) + " -> " + std::to_string(off) +
+               ", result -> input max " + std::to_string(f0.result_to_input_max_pct) + " -> " +
+               std::to_string(f.result_to_input_max_pct) + " %");
+  EXPECT_GT(kept, 0);  // (the case has vertices the guard kept)
+  EXPECT_LE(off, 15);
+  EXPECT_LE(off, off0 / 2);
+  EXPECT_LT(f.result_to_input_max_pct, f0.result_to_input_max_pct);
+  EXPECT_LE(f.result_to_input_max_pct, 2.8);
+}
+
 // A box's creases: the base keeps the twelve edges as crease chains, and the displacement puts
 // the new vertices on a crease edge onto the input's crease polylines, so every level is the
 // cube itself (butterfly alone rounds the edges off).

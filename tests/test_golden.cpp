@@ -79,5 +79,5 @@ INSTANTIATE_TEST_SUITE_P(
         Golden{"plane_exact", "burlwood.png", nullptr, 48, 0, 3, SearchKind::kExact, ".png", "31cee87f7ce3f270"},
         Golden{"plane_approx", "marble_pink.png", nullptr, 64, 0, 3, SearchKind::kApprox, ".png", "0c0be342834f3a54"},
         Golden{"sphere", "granite.png", "sphere.obj", 0, 3000, 3, SearchKind::kExact, ".ply", "de60bfb05ce6e78c"},
-        Golden{"bunny", "walnut_burl.png", "bunny.obj", 0, 4000, 3, SearchKind::kExact, ".ply", "53b1d8cdcdfdb09a"}),
+        Golden{"bunny", "walnut_burl.png", "bunny.obj", 0, 4000, 3, SearchKind::kExact, ".ply", "91aa5e4428e4ed36"}),
     [](const ::testing::TestParamInfo<Golden>& i) { return std::string(i.param.name); });

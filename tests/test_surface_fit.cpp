@@ -45,7 +45,7 @@ TEST(SurfaceFit, KeptVerticesStayInTheBase) {
 
 // The bunny's ear tips at 50,000 finest faces, K = 4: the remesher's 736-face base cuts them off
 // (2.0 % of the diagonal, input -> result, although every level is displaced onto the input);
-// with the tips kept as base vertices the finest level is within 1.2 %, the ears do not fold,
+// with the tips kept as base vertices the finest level is within 1 % (0.82 % measured), the ears do not fold,
 // and the base is as regular as before.
 TEST(SurfaceFit, BunnyEarTipsAreKept) {
   const TriMesh input = load("bunny");
@@ -63,7 +63,7 @@ TEST(SurfaceFit, BunnyEarTipsAreKept) {
                ", " + std::to_string(rep.tips.size()) + " tips, " + std::to_string(rep.rounds) + " rounds");
   ASSERT_FALSE(rep.tips.empty());
   EXPECT_GT(before.fidelity.input_to_result_max_pct, 1.5);
-  EXPECT_LE(after.fidelity.max_pct, 1.2);
+  EXPECT_LE(after.fidelity.max_pct, 1.0);
   EXPECT_LE(after.fidelity.input_to_result_max_pct, 0.5 * before.fidelity.input_to_result_max_pct);
   EXPECT_LE(after.fidelity.mean_pct, before.fidelity.mean_pct);
   for (Index v : rep.tips) EXPECT_TRUE(is_vertex_of(H.level(0).mesh, input.positions[v])) << "tip " << v;
@@ -121,6 +121,26 @@ TEST(SurfaceFit, ElephantTipsAndSameBytesOnOneAndTwoThreads) {
   EXPECT_LT(after.fidelity.max_pct, before.fidelity.max_pct);
   EXPECT_LE(after.flipped_faces, std::max(before.flipped_faces, after.faces / 100));
   EXPECT_GE(after.min_angle_deg, std::min(5.0, before.min_angle_deg));
+}
+
+// mech_holes' funnel holes (50,000 finest faces, K = 4): the remesher's base spans their lips
+// and the finest level stood off the input there (result -> input 2.29 % of the diagonal with
+// the tips alone); with the vertices the fold guard kept off the input snapped back onto it and
+// the tips kept half a base edge apart, it is within 1 % both ways (0.53 % measured), few
+// faces flipped, no slivers.
+TEST(SurfaceFit, MechHolesFollowsItsHoleLips) {
+  const TriMesh input = load("mech_holes");
+  const SurfaceReference ref(input);
+  RemeshOptions ro;
+  ro.target_faces = base_target_faces(50000, 4);
+  SurfaceFitReport rep;
+  const SurfaceFit fit = measure_surface_fit(ref, fit_surface_hierarchy(ref, ro, {}, &rep).finest().mesh);
+  SCOPED_TRACE("max " + std::to_string(fit.fidelity.max_pct) + " (result -> input " +
+               std::to_string(fit.fidelity.result_to_input_max_pct) + "), " + std::to_string(rep.tips.size()) + " tips");
+  EXPECT_LE(fit.fidelity.max_pct, 1.0);
+  EXPECT_LE(fit.fidelity.mean_pct, 0.05);
+  EXPECT_LE(fit.flipped_faces, fit.faces / 100);
+  EXPECT_GE(fit.min_angle_deg, 5.0);
 }
 
 TEST(SurfaceFit, BadOptionsThrow) {

@@ -59,15 +59,24 @@ FaceHierarchy fit_surface_hierarchy(const SurfaceReference& reference, const Rem
   double angle_floor = 0;
   Index flipped_ceiling = 0;
   SurfaceFitReport best_rep;
+  double spacing = opts.tip_spacing;
+  constexpr double kMinSpacing = 0.25;
   for (int round = 0;; ++round) {
     const Index budget = static_cast<Index>(std::floor(opts.max_tip_fraction * base.num_vertices())) -
                          static_cast<Index>(ro.keep_vertices.size() - remesh.keep_vertices.size());
     double worst = 0;
     Index flipped = 0;
     const TriMesh& fine = H.finest().mesh;
-    const std::vector<Index> tips = far_input_vertices(reference, fine, min_distance,
-                                                       opts.tip_spacing * rep.remesh.target_edge_length, ro.keep_vertices,
-                                                       std::max<Index>(budget, 0), &worst, &flipped);
+    std::vector<Index> tips = far_input_vertices(reference, fine, min_distance, spacing * rep.remesh.target_edge_length,
+                                                 ro.keep_vertices, std::max<Index>(budget, 0), &worst, &flipped);
+    // Nothing new at this spacing, yet far places are left (next to tips kept before, which the
+    // remesh around them did not mend): halve the spacing, down to kMinSpacing base edges.
+    while (tips.empty() && worst > min_distance && budget > 0 && round < opts.tip_rounds &&
+           spacing > kMinSpacing) {
+      spacing *= 0.5;
+      tips = far_input_vertices(reference, fine, min_distance, spacing * rep.remesh.target_edge_length, ro.keep_vertices,
+                                budget, nullptr, nullptr);
+    }
     const double angle = finest_min_angle(fine);
     rep.max_distance_pct = 100.0 * worst / reference.diagonal();
     rep.min_angle_deg = angle;

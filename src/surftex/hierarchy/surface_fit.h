@@ -35,7 +35,7 @@ struct SurfaceFitOptions {
   /// Tips kept in one round are at least this many base edge lengths apart (and from those
   /// kept before): one tip may stand for its neighbourhood, and pins closer than a base edge
   /// leave the remesher no room for good triangles.
-  double tip_spacing = 1.0;
+  double tip_spacing = 0.5;
   /// At most this fraction of the base's vertices are tips (over all rounds).
   double max_tip_fraction = 0.1;
   /// No check and no rounds when the remesher's base has at least this many times the input's

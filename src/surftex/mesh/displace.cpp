@@ -497,7 +497,8 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
   // off the input by up to a coarse edge (the largest result -> input distances of the bunny,
   // elephant and mech_holes). Each round first tries to put them on the input (SNAP below).
   std::vector<char> off(static_cast<std::size_t>(nnew), 0);
-  for (Index i = 0; i < nnew; ++i) off[static_cast<std::size_t>(i)] = movable[static_cast<std::size_t>(i)] == 2;
+  if (I.opts.snap_kept)
+    for (Index i = 0; i < nnew; ++i) off[static_cast<std::size_t>(i)] = movable[static_cast<std::size_t>(i)] == 2;
   constexpr double kSnapAngle = 6, kSnapReach = 2;
   Index accepted = 0;
   // After `rounds` rounds over all movable vertices, up to kSliverRounds more over the vertices
@@ -508,7 +509,8 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
     const bool slivers_only = round >= rounds;
     if (round == rounds)
       for (Index i = 0; i < nnew; ++i)
-        if (movable[static_cast<std::size_t>(i)] && ring_min_angle(static_cast<std::size_t>(i)) < kSliver) slivers.push_back(i);
+        if (movable[static_cast<std::size_t>(i)] && (off[static_cast<std::size_t>(i)] || ring_min_angle(static_cast<std::size_t>(i)) < kSliver))
+          slivers.push_back(i);  // (and the vertices still off the input: SNAP below)
     const Index todo = slivers_only ? static_cast<Index>(slivers.size()) : nnew;
     auto vertex = [&](Index j) { return slivers_only ? slivers[static_cast<std::size_t>(j)] : j; };
     // Pass 1: the Lloyd candidate of every vertex, and which vertices are at a sliver.

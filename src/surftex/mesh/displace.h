@@ -34,6 +34,9 @@ struct SurfaceReferenceOptions {
   /// Rounds of tangential relaxation of the interior new vertices on the input after each
   /// displacement step (SurfaceReference::displace); 0: none.
   int relax_rounds = 2;
+  /// In the relaxation, put the new vertices that the fold guard kept at their domain point
+  /// (off the input) back onto the input where that folds no face (docs/remeshing.md, "snap").
+  bool snap_kept = true;
 };
 
 /// Two-sided distance between two surfaces as % of the bounding-box diagonal of `input`:
