@@ -33,8 +33,11 @@ struct SurfaceFitOptions {
   /// diagonal), and farther than its input neighbours, is a tip for the next round.
   double tip_distance_pct = 0.4;
   /// Tips kept in one round are at least this many base edge lengths apart (and from those
-  /// kept before): one tip may stand for its neighbourhood, and pins closer than a base edge
-  /// leave the remesher no room for good triangles.
+  /// kept before): one tip may stand for its neighbourhood, and pins much closer than a base
+  /// edge leave the remesher no room for good triangles. A round that finds no new tip while
+  /// places farther than tip_distance_pct are left halves it, down to 0.25 base edges (those
+  /// places lie next to tips kept before; at one base edge the elephant's rounds stopped at
+  /// 1.3 % of the diagonal, at half of one it reaches 0.95 %; docs/remeshing.md).
   double tip_spacing = 0.5;
   /// At most this fraction of the base's vertices are tips (over all rounds).
   double max_tip_fraction = 0.1;

@@ -395,7 +395,7 @@ double tri_min_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 // Tangential relaxation on the input surface (the Lloyd step of Alliez et al. 2003 that the
 // remesher's smoothing uses, docs/remeshing.md step 3): each movable new vertex of `fine`
-// (indices nvc + i with movable[i]) goes to the area-weighted mean of its faces' centroids,
+// (indices nvc + i with movable[i]; 2: kept off the input, snapped back first) goes to the area-weighted mean of its faces' centroids,
 // moved in the tangent plane (the area-weighted normal of its faces), and then onto the input
 // (closest point). Displacing the new vertices along the domain normals by different amounts
 // bunches them where the input curves away from a coarse domain (ear tips, a funnel, next to
@@ -602,7 +602,7 @@ Index SurfaceReference::relax_new_vertices(const Impl& I, TriMesh& fine, Index n
       // mean edge, whichever folds no more of its faces and gives the largest smallest angle,
       // when that is kSnapAngle or more (or no lower than before); within kSnapReach mean edges.
       // Serial, in index order, against the positions as they are by then (the same on any
-      // number of threads); they are few (kept vertices: 0.1-0.6 % of the new ones on data/).
+      // number of threads); they are few (kept vertices: 0-1.4 % of the new ones on data/).
       if (off[s]) {
         const Frame F = frame(s);
         if (F.ok) {
