@@ -118,6 +118,12 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
     again += searches - once;
   }
   EXPECT_GT(again, 0);
+  // --render inverse changes the PNG only: the same faces (PLY), other pixels.
+  const std::string c = d.file("c.png"), cply = d.file("c.ply");
+  o = run(common + " --render inverse --out " + quote(c) + " --out " + quote(cply), d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(test::read_file(ply), test::read_file(cply));
+  EXPECT_NE(test::read_file(a), test::read_file(c));
 }
 
 TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {
@@ -231,6 +237,10 @@ TEST(Cli, BadInputIsRefusedCleanly) {
   expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(test::data_file("meshes/sphere.obj")) + " --faces -3" + out, "faces");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --method magic" + out, "magic");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --search psychic" + out, "psychic");
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --render blurry" + out, "blurry");
+  expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(test::data_file("meshes/sphere.obj")) +
+                     " --faces 500 --levels 2 --render inverse" + out,
+                 "--render applies to --plane");
   expect_refusal("synth --sample " + quote(kSample) + plane + out + " --stats " + quote(d.file("s.txt")), "json");
   const std::string sphere = " --mesh " + quote(test::data_file("meshes/sphere.obj")) + " --faces 500 --levels 2";
   expect_refusal("synth --sample " + quote(kSample) + sphere + " --texture-size 1000 --out " + quote(d.file("x.glb")),

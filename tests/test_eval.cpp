@@ -160,6 +160,36 @@ TEST(Eval, SampleAgainstItselfIsPerfect) {
   }
 }
 
+// The grid round trip (docs/metrics.md): the sample rendered from its own plane grid as
+// `synth --plane` renders a result. The nearest-face render costs the top octave (spectrum
+// error well above 0, `high` negative); the inverse render gives the sample back.
+TEST(Eval, GridRoundTripFloorOfEachRender) {
+  const Image full = texture("bricks.png");
+  Image img(128, 128);
+  for (int y = 0; y < 128; ++y)
+    for (int x = 0; x < 128; ++x) img.at(x, y) = full.at(x, y);
+  Image near_img, inv_img;
+  const GridFloor near = grid_round_trip(img, 4, PlaneRender::kNearest, &near_img);
+  const GridFloor inv = grid_round_trip(img, 4, PlaneRender::kInverse, &inv_img);
+  EXPECT_GT(near.spectrum_error, 0.2);
+  EXPECT_LT(near.spectrum_high, -0.3) << "the nearest face is smoother than the pixels";
+  EXPECT_GT(near.histogram_w1, 0.5);
+  EXPECT_LT(inv.spectrum_error, 0.01);
+  EXPECT_LT(inv.element_size_error, 0.01);
+  EXPECT_LT(inv.histogram_w1, 0.05);
+  // evaluate() reports both, for image results.
+  const Exemplar ex = exemplar_of(img, 4);
+  EvalOptions few;
+  few.max_queries = 50;
+  const EvalReport r = evaluate(ex, result_from_image(near_img, 4), few);
+  EXPECT_DOUBLE_EQ(r.sample_grid_nearest.spectrum_error, near.spectrum_error);
+  EXPECT_DOUBLE_EQ(r.sample_grid_inverse.spectrum_error, inv.spectrum_error);
+  EXPECT_DOUBLE_EQ(r.spectrum_error, near.spectrum_error) << "the round trip's PNG scores its own floor";
+  const nlohmann::json j = nlohmann::json::parse(eval_json(r));
+  EXPECT_DOUBLE_EQ(j["sample_grid"]["nearest"]["element_size_error"].get<double>(), near.element_size_error);
+  EXPECT_THROW(grid_round_trip(Image(4, 8), 2, PlaneRender::kNearest), InvalidArgument);
+}
+
 TEST(Eval, ShiftByTenGivesTheClippedMeanShift) {
   // Bricks has the most light pixels of the shared textures; its 96 px crop at (160, 96) has
   // the most of all 96 px crops on a 32 px lattice: clipping at 255 matters there.

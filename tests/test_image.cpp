@@ -647,6 +647,61 @@ TEST(Raster, ConstantSignalFillsTheBorderAndWindowOffsets) {
       }
 }
 
+// The inverse render (rasterise_level_inverse) undoes the section-4.6 resampling: the image
+// comes back, where the nearest face (rasterise_level) loses the top octave. On the grid of a
+// `synth --plane m` result (plane_target: one base triangle wider on each side, so that every
+// pixel has face centroids around it).
+TEST(Raster, InverseRenderReturnsTheResampledImage) {
+  const int K = 4;
+  for (const std::string name : {"marble_pink.png", "gravel.png"}) {
+    SCOPED_TRACE(name);
+    Image img = load_image(texture(name));
+    if (img.width > 128) {  // a 128 px crop keeps the test fast
+      Image c(128, 128);
+      for (int y = 0; y < 128; ++y)
+        for (int x = 0; x < 128; ++x) c.at(x, y) = img.at(x, y);
+      img = c;
+    }
+    const int m = img.width;
+    const double side0 = 2.0 * (1 << (K - 1)) / std::sqrt(3.0);
+    {
+      const FaceHierarchy H = FaceHierarchy::planar_grid(m >> (K - 1), -side0, 0, m + side0, m, K);
+      const FaceSignal s = sample_image_onto_level(img, H.finest());
+      const Image inv = rasterise_level_inverse(H.finest(), s, m, m);
+      const Image near = rasterise_level(H.finest(), s, m, m);
+      double worst = 0;
+      for (std::size_t i = 0; i < img.pixels.size(); ++i)
+        for (int c = 0; c < 3; ++c) worst = std::max(worst, double(std::abs(inv.pixels[i][c] - img.pixels[i][c])));
+      EXPECT_LT(255 * worst, 0.05) << "the inverse render is the image to well under one code";
+      EXPECT_GT(psnr(inv, img), psnr(near, img) + 20) << "the nearest face is far from it";
+      // Resampling the inverse render gives the signal back.
+      const FaceSignal again = sample_image_onto_level(inv, H.finest());
+      double d = 0;
+      for (std::size_t f = 0; f < s.size(); ++f)
+        for (int c = 0; c < 3; ++c) d = std::max(d, double(std::abs(again[f][c] - s[f][c])));
+      EXPECT_LT(255 * d, 0.05);
+    }
+  }
+}
+
+TEST(Raster, InverseRenderOfAnArbitrarySignalIsBoundedAndDeterministic) {
+  const FaceHierarchy H = sample_grid(32, 3);
+  const HierarchyLevel& L = H.finest();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.f, 1.f);
+  FaceSignal s(L.num_faces());
+  for (RGB& v : s) v = {u(rng), u(rng), u(rng)};
+  const Image a = rasterise_level_inverse(L, s, 32, 32), b = rasterise_level_inverse(L, s, 32, 32);
+  EXPECT_EQ(a.pixels, b.pixels);
+  for (const RGB& p : a.pixels)
+    for (float v : p) ASSERT_TRUE(v >= 0.f && v <= 1.f);
+  // A constant stays that constant.
+  const Image c = rasterise_level_inverse(L, FaceSignal(L.num_faces(), RGB{0.25f, 0.5f, 0.75f}), 32, 32);
+  for (const RGB& p : c.pixels) ASSERT_NEAR(p[1], 0.5f, 1e-5f);
+  EXPECT_THROW(rasterise_level_inverse(L, FaceSignal(3), 32, 32), InvalidArgument);
+  EXPECT_THROW(rasterise_level_inverse(L, s, 0, 32), InvalidArgument);
+}
+
 TEST(Raster, Errors) {
   const FaceHierarchy H = sample_grid(16, 2);
   const HierarchyLevel& L = H.finest();

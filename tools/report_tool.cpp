@@ -7,6 +7,9 @@
 //                                         manifest the script wrote and the eval JSON files
 //   report_tool approx LIST OUT.md HEADER the table of scripts/approx-quality.sh: LIST lines
 //                                         CASE EXACT_STATS EXACT_EVAL APPROX_STATS APPROX_EVAL
+//   report_tool render-inverse PLY N K OUT.png  the faces of a `synth --plane N --levels K`
+//                                         PLY rendered as --render inverse renders them (from the
+//                                         PLY's 8-bit colours: within a code of synth's own PNG)
 // Manifest lines (tab-separated, paths relative to REPORT_DIR):
 //   meta  KEY  VALUE
 //   group GROUP  TITLE  SAMPLE_PNG  NOTE
@@ -24,6 +27,8 @@
 #include "surftex/core/atomic_file.h"
 #include "surftex/core/error.h"
 #include "surftex/image/image.h"
+#include "surftex/mesh/io.h"
+#include "surftex/synth/targets.h"
 
 namespace {
 
@@ -344,6 +349,19 @@ int main(int argc, char** argv) {
         img = surftex::resize_bilinear(img, std::max(1, img.width / 2), std::max(1, img.height / 2));
       surftex::save_png(img, argv[3]);
       std::printf("%d %d\n", img.width, img.height);
+      return 0;
+    }
+    if (cmd == "render-inverse" && argc == 6) {
+      const int n = std::stoi(argv[3]), K = std::stoi(argv[4]);
+      const surftex::FaceHierarchy P = surftex::plane_target(n, K);
+      const surftex::MeshData m = surftex::read_mesh_file(argv[2]);
+      if (static_cast<surftex::Index>(m.face_colours.size()) != P.finest().num_faces())
+        throw surftex::InvalidArgument(std::string("render-inverse: '") + argv[2] + "' is not a --plane " + argv[3] +
+                                       " --levels " + argv[4] + " result");
+      surftex::FaceSignal f(m.face_colours.size());
+      for (std::size_t i = 0; i < f.size(); ++i)
+        for (int c = 0; c < 3; ++c) f[i][c] = m.face_colours[i][c] / 255.f;
+      surftex::save_png(surftex::plane_image(P, f, n, surftex::PlaneRender::kInverse), argv[5]);
       return 0;
     }
     if (cmd == "crop" && argc == 5) {

@@ -16,6 +16,7 @@
 #include "surftex/eval/emd.h"
 #include "surftex/eval/metrics.h"
 #include "surftex/hierarchy/neighbourhood.h"
+#include "surftex/image/raster.h"
 
 namespace surftex {
 
@@ -106,6 +107,24 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
+GridFloor grid_round_trip(const Image& sample, int levels, PlaneRender render, Image* rendered) {
+  if (sample.empty() || sample.width != sample.height)
+    throw InvalidArgument("grid round trip: the sample must be a non-empty square");
+  const int m = sample.width;
+  const FaceHierarchy P = plane_target(m, levels);  // the grid `synth --plane m` renders from
+  Image img = plane_image(P, sample_image_onto_level(sample, P.finest()), m, render);
+  for (RGB& px : img.pixels)  // as the PNG holds it: 8-bit codes (save_png)
+    for (float& v : px) v = static_cast<float>(std::lround(std::clamp(v, 0.f, 1.f) * 255.f)) / 255.f;
+  GridFloor g;
+  g.element_size_error = element_size_error(sample, img).error;
+  const SpectrumReport sp = spectrum_error(sample, img);
+  g.spectrum_error = sp.error;
+  g.spectrum_high = sp.high;
+  g.histogram_w1 = 255.0 * histogram_w1(img.pixels, {}, sample.pixels, {});
+  if (rendered) *rendered = img;
+  return g;
+}
+
 EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   if (options.emd_bins < 1 || options.emd_bins > 64)
@@ -152,6 +171,8 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
   rep.sample_grid_w1 = 255.0 * histogram_w1(sv, sw, sample_px, {});
   if (!result.image.empty()) {
     rep.histogram_w1 = 255.0 * histogram_w1(result.image.pixels, {}, sample_px, {});
+    rep.sample_grid_nearest = grid_round_trip(ex.image(), K, PlaneRender::kNearest);
+    rep.sample_grid_inverse = grid_round_trip(ex.image(), K, PlaneRender::kInverse);
     if (result.image.width >= ex.image().width && result.image.height >= ex.image().height) {
       rep.elements = element_size_error(ex.image(), result.image);
       rep.element_size_error = rep.elements.error;
@@ -267,6 +288,15 @@ std::string eval_json(const EvalReport& r) {
   j["sample_grid_w1"] = r.sample_grid_w1;
   j["element_size_error"] = r.element_size_error;
   j["spectrum_error"] = r.spectrum_error;
+  if (!std::isnan(r.sample_grid_nearest.spectrum_error)) {
+    auto floor = [](const GridFloor& g) {
+      return nlohmann::ordered_json{{"element_size_error", g.element_size_error},
+                                    {"spectrum_error", g.spectrum_error},
+                                    {"spectrum_high", g.spectrum_high},
+                                    {"histogram_w1", g.histogram_w1}};
+    };
+    j["sample_grid"] = {{"nearest", floor(r.sample_grid_nearest)}, {"inverse", floor(r.sample_grid_inverse)}};
+  }
   if (r.orientation) {
     const OrientationReport& o = *r.orientation;
     j["orientation"] = {{"angle_deg_result", o.angle_deg_result}, {"angle_deg_sample", o.angle_deg_sample},
@@ -338,6 +368,11 @@ std::string eval_text(const EvalReport& r) {
   if (!std::isnan(r.spectrum_error))
     add("spectrum error              %8.3f   (mean |log2| power ratio over %zu rings; low %+.2f, high %+.2f result - sample)\n",
         r.spectrum_error, r.spectrum.sample.size(), r.spectrum.low, r.spectrum.high);
+  if (!std::isnan(r.sample_grid_nearest.spectrum_error))
+    add("grid round trip alone       element %.3f / %.3f, spectrum %.3f / %.3f, W1 %.3f / %.3f   (--render nearest / inverse)\n",
+        r.sample_grid_nearest.element_size_error, r.sample_grid_inverse.element_size_error,
+        r.sample_grid_nearest.spectrum_error, r.sample_grid_inverse.spectrum_error, r.sample_grid_nearest.histogram_w1,
+        r.sample_grid_inverse.histogram_w1);
   add("histogram EMD RGB (0-255)   %8.3f   (%d^3 bins; %lld result, %lld sample non-empty)\n", r.histogram_emd_rgb,
       r.emd_bins, static_cast<long long>(r.emd_bins_result), static_cast<long long>(r.emd_bins_sample));
   if (!r.note.empty()) add("%s\n", r.note.c_str());

@@ -17,6 +17,7 @@
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/synth/direction_field.h"
 #include "surftex/synth/search.h"
+#include "surftex/synth/targets.h"
 
 namespace surftex {
 
@@ -49,6 +50,17 @@ struct LevelEval {
   std::int64_t measured = 0;  ///< of those, measured (see EvalOptions::max_queries)
 };
 
+/// What the grid round trip costs a planar result (docs/metrics.md, "The grid round trip"):
+/// the sample resampled onto a plane_target grid of its own size (section 4.6) and rendered
+/// back to pixels as `synth --plane --render R` renders a result, scored against the sample's
+/// pixels. A result that reproduced the sample exactly would score this, not 0.
+struct GridFloor {
+  double element_size_error = kNaN;  ///< log2 units
+  double spectrum_error = kNaN;      ///< log2 units
+  double spectrum_high = kNaN;       ///< SpectrumReport::high of the round trip (negative: smoother)
+  double histogram_w1 = kNaN;        ///< 0-255 units, the rendered pixels against the sample's
+};
+
 struct EvalReport {
   int levels = 0;
   bool multilevel = false;
@@ -64,6 +76,8 @@ struct EvalReport {
   /// 0-255 units: the sample's pixels against its own finest grid faces, what the grid round
   /// trip itself costs (the floor of histogram_w1 for a result that copies the grid exactly).
   double sample_grid_w1 = kNaN;
+  /// Image results only: the round trip's own scores with each --render (GridFloor).
+  GridFloor sample_grid_nearest, sample_grid_inverse;
   /// Image results only (NaN for meshes): the element-size error (eval/elements.h).
   double element_size_error = kNaN;
   ElementReport elements;
@@ -106,6 +120,10 @@ struct EvalJob {
 /// Loads the sample exactly as synth does (prepare_sample, Exemplar), the result and the
 /// stats, and evaluates. \throw IoError, FormatError, InvalidArgument, TopologyError.
 EvalReport run_eval_job(const EvalJob& job);
+
+/// The round trip of GridFloor for `sample` (m x m, m a multiple of 2^(levels-1)) rendered
+/// with `render`; `rendered` (if given) receives the image.
+GridFloor grid_round_trip(const Image& sample, int levels, PlaneRender render, Image* rendered = nullptr);
 
 std::string eval_json(const EvalReport& report);  ///< one JSON object (NaN as null)
 std::string eval_text(const EvalReport& report);  ///< a short table for people

@@ -133,4 +133,79 @@ Image rasterise_level(const HierarchyLevel& level, const FaceSignal& signal, int
   return out;
 }
 
+Image rasterise_level_inverse(const HierarchyLevel& level, const FaceSignal& signal, int width, int height,
+                              int max_iterations) {
+  const Image start = rasterise_level(level, signal, width, height);  // (checks the arguments)
+  // The resampling operator A: one row per face with its centroid on the window, the four
+  // bilinear weights of sample_bilinear (image pixel coordinates: x, height - y).
+  struct Row {
+    std::size_t p[4];
+    double w[4];
+    Index face;
+  };
+  std::vector<Row> rows;
+  const double W = width, H = height;
+  for (Index f = 0; f < level.num_faces(); ++f) {
+    const Vec3& c = level.centroid[f];
+    const double x = c.x, y = H - c.y;
+    if (!(x >= 0 && x <= W && y >= 0 && y <= H)) continue;
+    const double u = std::clamp(x - 0.5, 0.0, W - 1), v = std::clamp(y - 0.5, 0.0, H - 1);
+    const int i0 = std::min(static_cast<int>(u), width - 1), j0 = std::min(static_cast<int>(v), height - 1);
+    const int i1 = std::min(i0 + 1, width - 1), j1 = std::min(j0 + 1, height - 1);
+    const double fx = u - i0, fy = v - j0;
+    auto at = [&](int i, int j) { return static_cast<std::size_t>(j) * width + i; };
+    rows.push_back({{at(i0, j0), at(i1, j0), at(i0, j1), at(i1, j1)},
+                    {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy},
+                    f});
+  }
+  if (rows.empty())
+    throw InvalidArgument("no face centroid of the level lies on the " + std::to_string(width) + " x " +
+                          std::to_string(height) + " raster; check the window");
+  const std::size_t npix = static_cast<std::size_t>(width) * height, nr = rows.size();
+  auto apply = [&](const std::vector<double>& x, std::vector<double>& y) {  // y = A x
+    for (std::size_t r = 0; r < nr; ++r) {
+      const Row& R = rows[r];
+      y[r] = R.w[0] * x[R.p[0]] + R.w[1] * x[R.p[1]] + R.w[2] * x[R.p[2]] + R.w[3] * x[R.p[3]];
+    }
+  };
+  auto apply_t = [&](const std::vector<double>& y, std::vector<double>& x) {  // x = A^T y
+    std::fill(x.begin(), x.end(), 0.0);
+    for (std::size_t r = 0; r < nr; ++r)
+      for (int k = 0; k < 4; ++k) x[rows[r].p[k]] += rows[r].w[k] * y[r];
+  };
+  auto dot = [](const std::vector<double>& a, const std::vector<double>& b) {
+    double s = 0;
+    for (std::size_t i = 0; i < a.size(); ++i) s += a[i] * b[i];
+    return s;
+  };
+  Image out(width, height);
+  std::vector<double> x(npix), s(npix), p(npix), res(nr), q(nr);
+  for (int ch = 0; ch < 3; ++ch) {
+    for (std::size_t i = 0; i < npix; ++i) x[i] = start.pixels[i][ch];
+    // CGLS: r = b - A x, s = A^T r, p = s; per step q = A p, alpha = |s|^2 / |q|^2,
+    // x += alpha p, r -= alpha q, s' = A^T r, beta = |s'|^2 / |s|^2, p = s' + beta p.
+    apply(x, q);
+    for (std::size_t r = 0; r < nr; ++r) res[r] = signal[rows[r].face][ch] - q[r];
+    apply_t(res, s);
+    p = s;
+    double gamma = dot(s, s);
+    const double stop = gamma * 1e-14;  // |A^T r| below 1e-7 of its start
+    for (int it = 0; it < max_iterations && gamma > stop && gamma > 0; ++it) {
+      apply(p, q);
+      const double qq = dot(q, q);
+      if (!(qq > 0)) break;
+      const double alpha = gamma / qq;
+      for (std::size_t i = 0; i < npix; ++i) x[i] += alpha * p[i];
+      for (std::size_t r = 0; r < nr; ++r) res[r] -= alpha * q[r];
+      apply_t(res, s);
+      const double g = dot(s, s);
+      const double beta = g / gamma;
+      gamma = g;
+      for (std::size_t i = 0; i < npix; ++i) p[i] = s[i] + beta * p[i];
+    }
+    for (std::size_t i = 0; i < npix; ++i) out.pixels[i][ch] = static_cast<float>(std::clamp(x[i], 0.0, 1.0));
+  }
+  return out;
+}
+
 }  // namespace surftex

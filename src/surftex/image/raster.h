@@ -41,4 +41,22 @@ FaceSignal sample_image_onto_level(const Image& img, const HierarchyLevel& level
 Image rasterise_level(const HierarchyLevel& level, const FaceSignal& signal, int width, int height,
                       double x0 = 0, double y0 = 0, std::vector<std::uint8_t>* covered = nullptr);
 
+/// The inverse of sample_image_onto_level: the width x height image I (showing the geometry
+/// window [0, width] x [0, height]) whose section-4.6 resampling (bilinear at the face
+/// centroids, clamp-to-edge) is nearest `signal` in least squares, over the faces whose
+/// centroid lies in the window:
+///
+///     I = argmin sum_f |bilinear(I, centroid_f) - signal_f|^2,   per channel,
+///
+/// clamped to [0, 1]. Solved by conjugate gradients on the normal equations (CGLS: Hestenes &
+/// Stiefel 1952, in the form of Bjorck 1996, section 7.4), started from rasterise_level's
+/// image, until the normal-equation residual falls below 1e-7 of its start or after
+/// `max_iterations`. On the planar grids of section 4.6 (about 1.7 faces per pixel) the system
+/// is overdetermined and well conditioned: the image that was resampled comes back (to float
+/// precision in a dozen iterations), where rasterise_level's nearest face blurs and jitters it
+/// (docs/metrics.md, "The grid round trip"). Sequential: the same bytes on any thread count.
+/// \throw InvalidArgument as rasterise_level, or no face centroid in the window.
+Image rasterise_level_inverse(const HierarchyLevel& level, const FaceSignal& signal, int width, int height,
+                              int max_iterations = 200);
+
 }  // namespace surftex

@@ -12,6 +12,7 @@
 #include "surftex/core/limits.h"
 #include "surftex/eval/synth_stats.h"
 #include "surftex/synth/synthesize.h"
+#include "surftex/synth/targets.h"
 
 namespace surftex {
 
@@ -19,6 +20,7 @@ struct SynthJob {
   std::string sample;                 ///< PNG or JPEG
   std::optional<std::string> mesh;    ///< a surface ...
   std::optional<int> plane;           ///< ... or an N x N planar texture
+  PlaneRender plane_render = PlaneRender::kNearest;  ///< how the --plane PNG is rendered
   std::optional<std::int64_t> faces;  ///< faces at the finest level (none: see scale)
   std::optional<double> scale;        ///< the sample's width on the surface, mesh units
   int levels = 4;

@@ -18,8 +18,17 @@ FaceHierarchy plane_target(int n, int levels) {
   return FaceHierarchy::planar_grid(rows, -side0, 0.0, n + side0, height, levels);
 }
 
-Image plane_image(const FaceHierarchy& plane, const FaceSignal& finest, int n) {
+PlaneRender parse_plane_render(const std::string& name) {
+  if (name == "nearest") return PlaneRender::kNearest;
+  if (name == "inverse") return PlaneRender::kInverse;
+  throw InvalidArgument("unknown --render '" + name + "': use nearest or inverse");
+}
+
+std::string to_string(PlaneRender render) { return render == PlaneRender::kInverse ? "inverse" : "nearest"; }
+
+Image plane_image(const FaceHierarchy& plane, const FaceSignal& finest, int n, PlaneRender render) {
   // The grid's rows start at y = 0; the image shows its bottom n rows.
+  if (render == PlaneRender::kInverse) return rasterise_level_inverse(plane.finest(), finest, n, n);
   return rasterise_level(plane.finest(), finest, n, n, 0.0, 0.0);
 }
 
