@@ -149,6 +149,25 @@ TEST(Appearance, ExactEqualsBruteForceThreadsAndPrepared) {
   EXPECT_THROW(synth(*p, other, 1, &prep), InvalidArgument);
 }
 
+// A 72-face (three-ring) neighbourhood at the coarsest level keeps the search exact and the
+// result independent of the thread count.
+TEST(Appearance, ThreeRingsAtLevelZeroExactAndDeterministic) {
+  int K = 3;
+  const Image s = sample_of("burlwood.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  eo.neighbourhood_sizes = {72, 36, 36};
+  const Plane p{Exemplar(s, eo), plane_target(20, K)};
+  ASSERT_EQ(p.ex.candidates(0).neighbourhood, 72);
+  SynthesisOptions opt = appearance_options();
+  const FaceSignal exact = synth(p, opt, 2).G.back();
+  EXPECT_EQ(exact, synth(p, opt, 1).G.back());
+  SynthesisOptions brute = opt;
+  brute.search = SearchKind::kBrute;
+  EXPECT_EQ(exact, synth(p, brute, 1).G.back());
+  EXPECT_THROW(resolve_neighbourhood_sizes({48}, 3), InvalidArgument);
+}
+
 // The count penalty still holds the colour histogram: W1 near the paper's, and clearly below
 // the same method with the penalty off (sampling with replacement).
 TEST(Appearance, CountPenaltyKeepsTheHistogram) {

@@ -202,7 +202,19 @@ TEST(Neighbourhoods, RegularGridSizesAndRotation) {
   for (Index f : picks) {
     expect_stencil_symmetry(L, f, 12);
     expect_stencil_symmetry(L, f, 36);
+    expect_stencil_symmetry(L, f, 72);
   }
+  // The 72-face stencil (three rings) starts with the 36 (two rings) and the 36 with the 12:
+  // the rings are listed in order, each sector's inner ring first.
+  const Neighbourhoods N12 = build_neighbourhoods(L.conn, L.num_faces(), 12);
+  const Neighbourhoods N36 = build_neighbourhoods(L.conn, L.num_faces(), 36);
+  const Neighbourhoods N72 = build_neighbourhoods(L.conn, L.num_faces(), 72);
+  for (Index f : picks)
+    for (int s = 0; s < 3; ++s) {
+      for (int q = 0; q < 4; ++q) EXPECT_EQ(N36.of(f)[s * 12 + q], N12.of(f)[s * 4 + q]);
+      for (int q = 0; q < 12; ++q) EXPECT_EQ(N72.of(f)[s * 24 + q], N36.of(f)[s * 12 + q]);
+    }
+  EXPECT_THROW(stencil(48), std::invalid_argument);
 }
 
 TEST(Neighbourhoods, RotatedGridSymmetry) {

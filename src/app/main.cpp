@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
   synth->add_option("--appearance-weight", job.synthesis.appearance.weight,
                     "--method appearance: weight of the appearance part against the colours")->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
-  synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12 or 36)");
+  synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12, 36 or 72: one, two or three rings)");
   std::string render = "nearest";
   synth->add_option("--render", render,
                     "--plane PNG: nearest (each pixel the face under it) or inverse (the image whose grid resampling is the faces)")

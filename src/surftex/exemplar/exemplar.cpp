@@ -58,11 +58,12 @@ std::vector<int> resolve_neighbourhood_sizes(const std::vector<int>& sizes, int 
     for (int k = 0; k < levels; ++k) out.push_back(k == 0 ? 12 : 36);
     return out;
   }
-  if (static_cast<int>(sizes.size()) == 1) return std::vector<int>(levels, sizes[0]);
-  if (static_cast<int>(sizes.size()) != levels)
+  if (static_cast<int>(sizes.size()) != levels && static_cast<int>(sizes.size()) != 1)
     throw InvalidArgument("neighbourhood sizes: give one per level (" + std::to_string(levels) + ") or one for all");
   for (int s : sizes)
-    if (s != 12 && s != 36) throw InvalidArgument("neighbourhood size must be 12 or 36 (got " + std::to_string(s) + ")");
+    if (s != 12 && s != 36 && s != 72)
+      throw InvalidArgument("neighbourhood size must be 12, 36 or 72 (got " + std::to_string(s) + ")");
+  if (static_cast<int>(sizes.size()) == 1) return std::vector<int>(levels, sizes[0]);
   return sizes;
 }
 

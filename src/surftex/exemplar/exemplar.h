@@ -36,7 +36,7 @@ struct CandidateRef {
 
 /// Candidates of one analysis level and their neighbourhood vectors.
 struct CandidateSet {
-  int neighbourhood = 0;  ///< faces per neighbourhood (12 or 36)
+  int neighbourhood = 0;  ///< faces per neighbourhood (12, 36 or 72)
   int dim = 0;            ///< 3 * neighbourhood floats per vector
   std::vector<CandidateRef> refs;
   std::vector<float> features;  ///< refs.size() x dim, row-major, sector-ordered as Neighbourhoods

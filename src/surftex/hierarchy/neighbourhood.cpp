@@ -26,32 +26,35 @@ Index walk(const Connectivity& conn, Index h, const std::vector<Step>& steps) {
 namespace {
 
 Stencil derive_stencil(int size) {
-  // A regular grid large enough for two rings around a central face.
-  const FaceHierarchy grid = FaceHierarchy::planar_grid(10, 0.0, 0.0, 12.0, 8.66, 1);
+  // A regular grid large enough for the rings around a central face (the 12- and 36-face
+  // stencils were derived on the smaller grid; the walks do not depend on it).
+  const int rings = size == 12 ? 1 : size == 36 ? 2 : 3;
+  const FaceHierarchy grid = rings <= 2 ? FaceHierarchy::planar_grid(10, 0.0, 0.0, 12.0, 8.66, 1)
+                                        : FaceHierarchy::planar_grid(16, 0.0, 0.0, 19.0, 13.856, 1);
   const HierarchyLevel& L = grid.level(0);
   const Connectivity& c = L.conn;
   const Index nf = L.num_faces();
   // Central face: the one nearest the middle of the grid.
-  const Vec3 mid{6.0, 4.33, 0.0};
+  const Vec3 mid = rings <= 2 ? Vec3{6.0, 4.33, 0.0} : Vec3{9.5, 6.928, 0.0};
   Index f0 = 0;
   for (Index f = 1; f < nf; ++f)
     if (distance(L.centroid[f], mid) < distance(L.centroid[f0], mid)) f0 = f;
-  // Rings by shared vertices.
-  auto verts_of = [&](Index f) { return std::set<Index>(L.mesh.faces[f].begin(), L.mesh.faces[f].end()); };
-  std::set<Index> v0 = verts_of(f0), ring1, ring2, v1;
-  for (Index f = 0; f < nf; ++f) {
-    if (f == f0) continue;
-    for (Index v : L.mesh.faces[f])
-      if (v0.count(v)) { ring1.insert(f); break; }
-  }
-  for (Index f : ring1)
-    for (Index v : L.mesh.faces[f]) v1.insert(v);
-  if (size == 36)
+  // Rings by shared vertices: ring r + 1 = the faces that share a vertex with ring r and are
+  // in no earlier ring.
+  std::vector<std::set<Index>> ring(rings + 1);
+  ring[0] = {f0};
+  std::set<Index> taken{f0};
+  for (int r = 1; r <= rings; ++r) {
+    std::set<Index> v;
+    for (Index f : ring[r - 1])
+      for (Index x : L.mesh.faces[f]) v.insert(x);
     for (Index f = 0; f < nf; ++f) {
-      if (f == f0 || ring1.count(f)) continue;
-      for (Index v : L.mesh.faces[f])
-        if (v1.count(v)) { ring2.insert(f); break; }
+      if (taken.count(f)) continue;
+      for (Index x : L.mesh.faces[f])
+        if (v.count(x)) { ring[r].insert(f); break; }
     }
+    taken.insert(ring[r].begin(), ring[r].end());
+  }
   // Shortest walks (breadth-first over halfedges, steps tried in a fixed order).
   std::vector<std::vector<Step>> path(3 * nf);
   std::vector<char> seen(3 * nf, 0);
@@ -89,8 +92,8 @@ Stencil derive_stencil(int size) {
   const double tol = 1e-6;
   struct Item { int ring; double cw; Index face; };
   std::vector<Item> sector_a;
-  for (int r = 1; r <= 2; ++r)
-    for (Index f : (r == 1 ? ring1 : ring2)) {
+  for (int r = 1; r <= rings; ++r)
+    for (Index f : ring[r]) {
       double cw = cw_from(mid0 + tol, angle_of(L.centroid[f]));  // boundary ray belongs to a
       if (cw < two_pi / 3.0) sector_a.push_back({r, cw, f});
     }
@@ -110,12 +113,16 @@ Stencil derive_stencil(int size) {
 }  // namespace
 
 const Stencil& stencil(int size) {
-  if (size != 12 && size != 36) throw std::invalid_argument("neighbourhood size must be 12 or 36");
-  static Stencil s12, s36;
-  static std::once_flag once12, once36;
+  if (size != 12 && size != 36 && size != 72) throw std::invalid_argument("neighbourhood size must be 12, 36 or 72");
+  static Stencil s12, s36, s72;
+  static std::once_flag once12, once36, once72;
   if (size == 12) {
     std::call_once(once12, [] { s12 = derive_stencil(12); });
     return s12;
+  }
+  if (size == 72) {
+    std::call_once(once72, [] { s72 = derive_stencil(72); });
+    return s72;
   }
   std::call_once(once36, [] { s36 = derive_stencil(36); });
   return s36;

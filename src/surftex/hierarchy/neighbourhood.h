@@ -30,7 +30,8 @@ struct Stencil {
   std::vector<std::vector<Step>> walks;
 };
 
-/// The stencil of 12 one-distant or 36 one- and two-distant faces (size must be 12 or 36).
+/// The stencil of 12 one-distant, 36 one- and two-distant, or 72 faces of three rings (size
+/// must be 12, 36 or 72; 72 is beyond the paper: larger elements at the coarse levels).
 const Stencil& stencil(int size);
 
 /// Neighbourhoods of every face of one level: faces(f)[s * p + q], kNone where missing.
