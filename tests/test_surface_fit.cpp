@@ -32,8 +32,7 @@ bool is_vertex_of(const TriMesh& m, const Vec3& p) {
 // Kept vertices are base vertices, exactly where they were; a bad index is refused.
 TEST(SurfaceFit, KeptVerticesStayInTheBase) {
   const TriMesh input = load("bunny");
-  RemeshOptions ro;
-  ro.target_faces = 600;
+  RemeshOptions ro{.target_faces = 600};
   ro.keep_vertices = {0, 100, 1000, input.num_vertices() - 1};
   const TriMesh base = remesh_to_base(input, ro);
   for (Index v : ro.keep_vertices) EXPECT_TRUE(is_vertex_of(base, input.positions[v])) << "input vertex " << v;
@@ -50,8 +49,7 @@ TEST(SurfaceFit, KeptVerticesStayInTheBase) {
 TEST(SurfaceFit, BunnyEarTipsAreKept) {
   const TriMesh input = load("bunny");
   const SurfaceReference ref(input);
-  RemeshOptions ro;
-  ro.target_faces = base_target_faces(50000, 4);
+  RemeshOptions ro{.target_faces = base_target_faces(50000, 4)};
   SurfaceFitOptions none;
   none.tip_rounds = 0;
   const FaceHierarchy plain = fit_surface_hierarchy(ref, ro, none);
@@ -83,8 +81,7 @@ TEST(SurfaceFit, BunnyEarTipsAreKept) {
 TEST(SurfaceFit, SmoothSurfaceIsLeftAlone) {
   const TriMesh input = load("sphere");
   const SurfaceReference ref(input);
-  RemeshOptions ro;
-  ro.target_faces = 500;
+  RemeshOptions ro{.target_faces = 500};
   SurfaceFitReport rep;
   const FaceHierarchy H = fit_surface_hierarchy(ref, ro, {.levels = 3}, &rep);
   EXPECT_EQ(rep.rounds, 1);
@@ -97,8 +94,7 @@ TEST(SurfaceFit, SmoothSurfaceIsLeftAlone) {
 TEST(SurfaceFit, ElephantTipsAndSameBytesOnOneAndTwoThreads) {
   const TriMesh input = load("elephant");
   const SurfaceReference ref(input);
-  RemeshOptions ro;
-  ro.target_faces = base_target_faces(20000, 3);
+  RemeshOptions ro{.target_faces = base_target_faces(20000, 3)};
   SurfaceFitOptions none;
   none.levels = 3;
   none.tip_rounds = 0;
@@ -131,8 +127,7 @@ TEST(SurfaceFit, ElephantTipsAndSameBytesOnOneAndTwoThreads) {
 TEST(SurfaceFit, MechHolesFollowsItsHoleLips) {
   const TriMesh input = load("mech_holes");
   const SurfaceReference ref(input);
-  RemeshOptions ro;
-  ro.target_faces = base_target_faces(50000, 4);
+  RemeshOptions ro{.target_faces = base_target_faces(50000, 4)};
   SurfaceFitReport rep;
   const SurfaceFit fit = measure_surface_fit(ref, fit_surface_hierarchy(ref, ro, {}, &rep).finest().mesh);
   SCOPED_TRACE("max " + std::to_string(fit.fidelity.max_pct) + " (result -> input " +
@@ -146,8 +141,7 @@ TEST(SurfaceFit, MechHolesFollowsItsHoleLips) {
 TEST(SurfaceFit, BadOptionsThrow) {
   const TriMesh input = load("sphere");
   const SurfaceReference ref(input);
-  RemeshOptions ro;
-  ro.target_faces = 200;
+  RemeshOptions ro{.target_faces = 200};
   SurfaceFitOptions o;
   o.tip_rounds = -1;
   EXPECT_THROW(fit_surface_hierarchy(ref, ro, o), InvalidArgument);
