@@ -68,8 +68,8 @@ constexpr std::int64_t kWorkingFacesPerTargetFace = 64;  // RemeshOptions::max_w
 // faces (the L it settled at was 1.04-1.10 times it, median 1.075, on the six shared meshes
 // at 781, 3,906 and 15,625 target faces), and 17 of those 18 cases needed a second run.
 constexpr double kCgalLengthFactor = 1.075;
-// Boundary loops shorter than this many target edge lengths keep some of their vertices
-// (pin_short_loops).
+// Boundary loops and closed crease loops shorter than this many target edge lengths keep some
+// of their vertices (pin_short_loops).
 constexpr double kShortLoopLengths = 8;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
@@ -189,22 +189,26 @@ double surface_area(const SM& sm) {
 //  - Chains shorter than min_chain_length go.
 // Returns the number of crease edges kept.
 
+// Crease edges at v.
+int crease_degree(const SM& sm, const CreaseMap& crease, VI v) {
+  int n = 0;
+  for (HI h : sm.halfedges_around_target(sm.halfedge(v))) n += crease[sm.edge(h)];
+  return n;
+}
+
+// Marks the crease edges (never a border: borders are constrained anyway) and prunes them as
+// RemeshOptions::keep_sharp_creases says; returns how many stay.
 Index mark_creases(SM& sm, CreaseMap crease, double angle_deg, double min_chain_length) {
   PMP::detect_sharp_edges(sm, angle_deg, crease);
   for (EI e : sm.edges())
-    if (sm.is_border(e)) crease[e] = false;  // borders are constrained anyway
-  auto crease_degree = [&](VI v) {
-    int n = 0;
-    for (HI h : sm.halfedges_around_target(sm.halfedge(v))) n += crease[sm.edge(h)];
-    return n;
-  };
+    if (sm.is_border(e)) crease[e] = false;
   std::vector<VI> stack;
   for (VI v : sm.vertices())
-    if (crease_degree(v) == 1) stack.push_back(v);
+    if (crease_degree(sm, crease, v) == 1) stack.push_back(v);
   while (!stack.empty()) {
     const VI v = stack.back();
     stack.pop_back();
-    if (crease_degree(v) != 1) continue;
+    if (crease_degree(sm, crease, v) != 1) continue;
     for (HI h : sm.halfedges_around_target(sm.halfedge(v))) {
       if (!crease[sm.edge(h)]) continue;
       crease[sm.edge(h)] = false;
@@ -1032,6 +1036,18 @@ void snap_border_to_input(SM& mesh, const SM& src) {
     if (mesh.is_border(v)) mesh.point(v) = tree.closest_point(mesh.point(v));
 }
 
+// Pins `vertices` of `sm` where they are: kPinProperty (the remesher keeps them, like a corner)
+// and kPinPointProperty (their place, to put them back after CGAL's relaxation: cgal_remesh).
+void pin_vertices(SM& sm, const std::vector<VI>& vertices) {
+  if (vertices.empty()) return;
+  PinMap pin = sm.add_property_map<VI, bool>(kPinProperty, false).first;
+  auto home = sm.add_property_map<VI, Point>(kPinPointProperty, Point(0, 0, 0)).first;
+  for (VI v : vertices) {
+    pin[v] = true;
+    home[v] = sm.point(v);
+  }
+}
+
 // A boundary loop or a closed crease loop shorter than a few target edges (a scan's small hole,
 // the crease ring round a teapot's knob) has no room for constrained edges of length L: CGAL's
 // collapses and its relaxation along the loop's chords slid the three vertices of a 3-vertex
@@ -1093,15 +1109,11 @@ void pin_short_loops(SM& sm, const CreaseMap& crease, double L) {
     } while (h != h0);
     consider();
   }
-  // Closed crease loops: cycles of crease edges (not borders) through vertices on exactly two.
-  auto crease_degree = [&](VI v) {
-    int d = 0;
-    for (HI h : sm.halfedges_around_target(sm.halfedge(v))) d += crease[sm.edge(h)] && !sm.is_border(sm.edge(h));
-    return d;
-  };
+  // Closed crease loops: cycles of crease edges (mark_creases: never borders) through vertices
+  // on exactly two.
   std::vector<char> done(sm.number_of_edges(), 0);
   for (EI e0 : sm.edges()) {
-    if (!crease[e0] || sm.is_border(e0) || done[e0.idx()]) continue;
+    if (!crease[e0] || done[e0.idx()]) continue;
     loop.clear();
     HI h = sm.halfedge(e0);
     bool closed = false;
@@ -1113,22 +1125,16 @@ void pin_short_loops(SM& sm, const CreaseMap& crease, double L) {
         closed = true;
         break;
       }
-      if (crease_degree(v) != 2) break;
+      if (crease_degree(sm, crease, v) != 2) break;
       HI next = SM::null_halfedge();
       for (HI g : sm.halfedges_around_target(sm.halfedge(v)))  // (g ends at v: its opposite leaves it)
-        if (sm.edge(g) != sm.edge(h) && crease[sm.edge(g)] && !sm.is_border(sm.edge(g))) next = sm.opposite(g);
+        if (sm.edge(g) != sm.edge(h) && crease[sm.edge(g)]) next = sm.opposite(g);
       if (next == SM::null_halfedge() || done[sm.edge(next).idx()]) break;
       h = next;
     }
-    if (closed && crease_degree(loop.front()) == 2) consider();
+    if (closed && crease_degree(sm, crease, loop.front()) == 2) consider();
   }
-  if (pins.empty()) return;
-  PinMap pin = sm.add_property_map<VI, bool>(kPinProperty, false).first;
-  auto home = sm.add_property_map<VI, Point>(kPinPointProperty, Point(0, 0, 0)).first;
-  for (VI v : pins) {
-    pin[v] = true;
-    home[v] = sm.point(v);
-  }
+  pin_vertices(sm, pins);
 }
 
 }  // namespace
@@ -1163,16 +1169,13 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   std::vector<VI> src_vertex;
   const TriMesh& work_input = simplified ? *simplified : input;
   SM src = to_surface_mesh(work_input, &src_vertex);
-  if (!keep.empty()) {
-    PinMap pin = src.add_property_map<VI, bool>(kPinProperty, false).first;
-    auto home = src.add_property_map<VI, Point>(kPinPointProperty, Point(0, 0, 0)).first;
-    for (VI v : src.vertices()) home[v] = src.point(v);
-    for (Index v : keep) {
-      if (v < 0 || v >= work_input.num_vertices() || src_vertex[static_cast<std::size_t>(v)] == SM::null_vertex())
-        throw InvalidArgument("remesh: keep_vertices has " + std::to_string(v) + ", not a vertex of a face of the input");
-      pin[src_vertex[static_cast<std::size_t>(v)]] = true;
-    }
+  std::vector<VI> kept;
+  for (Index v : keep) {
+    if (v < 0 || v >= work_input.num_vertices() || src_vertex[static_cast<std::size_t>(v)] == SM::null_vertex())
+      throw InvalidArgument("remesh: keep_vertices has " + std::to_string(v) + ", not a vertex of a face of the input");
+    kept.push_back(src_vertex[static_cast<std::size_t>(v)]);
   }
+  pin_vertices(src, kept);
   simplified.reset();  // (src has the working copy now)
   const double area = surface_area(src);
   if (!(area > 0)) throw TopologyError("remesh: the input mesh has zero area");
