@@ -105,16 +105,25 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-}  // namespace
+// The sample on the grid `synth --plane m` renders from (m = the sample's side), both kept for
+// the renders of grid_round_trip.
+struct RoundTripGrid {
+  FaceHierarchy plane;
+  FaceSignal finest;
+};
 
-GridFloor grid_round_trip(const Image& sample, int levels, PlaneRender render, Image* rendered) {
+RoundTripGrid round_trip_grid(const Image& sample, int levels) {
   if (sample.empty() || sample.width != sample.height)
     throw InvalidArgument("grid round trip: the sample must be a non-empty square");
-  const int m = sample.width;
-  const FaceHierarchy P = plane_target(m, levels);  // the grid `synth --plane m` renders from
-  Image img = plane_image(P, sample_image_onto_level(sample, P.finest()), m, render);
+  RoundTripGrid g{plane_target(sample.width, levels), {}};
+  g.finest = sample_image_onto_level(sample, g.plane.finest());
+  return g;
+}
+
+GridFloor score_round_trip(const Image& sample, const RoundTripGrid& grid, PlaneRender render, Image* rendered) {
+  Image img = plane_image(grid.plane, grid.finest, sample.width, render);
   for (RGB& px : img.pixels)  // as the PNG holds it: 8-bit codes (save_png)
-    for (float& v : px) v = static_cast<float>(std::lround(std::clamp(v, 0.f, 1.f) * 255.f)) / 255.f;
+    for (float& v : px) v = to_8bit(v) / 255.f;
   GridFloor g;
   g.element_size_error = element_size_error(sample, img).error;
   const SpectrumReport sp = spectrum_error(sample, img);
@@ -123,6 +132,12 @@ GridFloor grid_round_trip(const Image& sample, int levels, PlaneRender render, I
   g.histogram_w1 = 255.0 * histogram_w1(img.pixels, {}, sample.pixels, {});
   if (rendered) *rendered = img;
   return g;
+}
+
+}  // namespace
+
+GridFloor grid_round_trip(const Image& sample, int levels, PlaneRender render, Image* rendered) {
+  return score_round_trip(sample, round_trip_grid(sample, levels), render, rendered);
 }
 
 EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalOptions& options) {
@@ -171,8 +186,9 @@ EvalReport evaluate(const Exemplar& ex, const ResultTexture& result, const EvalO
   rep.sample_grid_w1 = 255.0 * histogram_w1(sv, sw, sample_px, {});
   if (!result.image.empty()) {
     rep.histogram_w1 = 255.0 * histogram_w1(result.image.pixels, {}, sample_px, {});
-    rep.sample_grid_nearest = grid_round_trip(ex.image(), K, PlaneRender::kNearest);
-    rep.sample_grid_inverse = grid_round_trip(ex.image(), K, PlaneRender::kInverse);
+    const RoundTripGrid grid = round_trip_grid(ex.image(), K);
+    rep.sample_grid_nearest = score_round_trip(ex.image(), grid, PlaneRender::kNearest, nullptr);
+    rep.sample_grid_inverse = score_round_trip(ex.image(), grid, PlaneRender::kInverse, nullptr);
     if (result.image.width >= ex.image().width && result.image.height >= ex.image().height) {
       rep.elements = element_size_error(ex.image(), result.image);
       rep.element_size_error = rep.elements.error;

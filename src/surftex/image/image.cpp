@@ -327,6 +327,11 @@ void append_bytes(void* ctx, void* data, int size) {
 
 }  // namespace
 
+std::uint8_t to_8bit(float v) {
+  const float clamped = std::isnan(v) ? 0.f : std::clamp(v, 0.f, 1.f);
+  return static_cast<std::uint8_t>(std::lround(clamped * 255.f));
+}
+
 void save_png(const Image& img, const std::string& path) {
   if (img.empty()) throw InvalidArgument("cannot write '" + path + "': the image is empty");
   if (img.pixels.size() != static_cast<std::size_t>(img.width) * img.height)
@@ -335,11 +340,7 @@ void save_png(const Image& img, const std::string& path) {
                           std::to_string(img.height));
   Bytes raw(img.pixels.size() * 3);
   for (std::size_t i = 0; i < img.pixels.size(); ++i)
-    for (int c = 0; c < 3; ++c) {
-      const float v = img.pixels[i][c];
-      const float clamped = std::isnan(v) ? 0.f : std::clamp(v, 0.f, 1.f);
-      raw[3 * i + c] = static_cast<unsigned char>(std::lround(clamped * 255.f));
-    }
+    for (int c = 0; c < 3; ++c) raw[3 * i + c] = to_8bit(img.pixels[i][c]);
   Bytes png;
   if (!stbi_write_png_to_func(append_bytes, &png, img.width, img.height, 3, raw.data(), img.width * 3))
     throw IoError("cannot write '" + path + "': PNG encoding failed (image too large?); write a smaller image");
@@ -354,19 +355,27 @@ Image rotate90(const Image& img) {
   return out;
 }
 
+BilinearTaps bilinear_taps(int width, int height, double x, double y) {
+  const double u = std::clamp(x - 0.5, 0.0, double(width - 1));
+  const double v = std::clamp(y - 0.5, 0.0, double(height - 1));
+  BilinearTaps t;
+  t.i0 = std::min(static_cast<int>(u), width - 1);
+  t.j0 = std::min(static_cast<int>(v), height - 1);
+  t.i1 = std::min(t.i0 + 1, width - 1);
+  t.j1 = std::min(t.j0 + 1, height - 1);
+  t.fx = u - t.i0;
+  t.fy = v - t.j0;
+  return t;
+}
+
 RGB sample_bilinear(const Image& img, double x, double y) {
   assert(!img.empty());
-  const double u = std::clamp(x - 0.5, 0.0, double(img.width - 1));
-  const double v = std::clamp(y - 0.5, 0.0, double(img.height - 1));
-  const int i0 = std::min(static_cast<int>(u), img.width - 1);
-  const int j0 = std::min(static_cast<int>(v), img.height - 1);
-  const int i1 = std::min(i0 + 1, img.width - 1);
-  const int j1 = std::min(j0 + 1, img.height - 1);
-  const float fx = static_cast<float>(u - i0), fy = static_cast<float>(v - j0);
-  const RGB& a = img.at(i0, j0);
-  const RGB& b = img.at(i1, j0);
-  const RGB& c = img.at(i0, j1);
-  const RGB& d = img.at(i1, j1);
+  const BilinearTaps t = bilinear_taps(img.width, img.height, x, y);
+  const float fx = static_cast<float>(t.fx), fy = static_cast<float>(t.fy);
+  const RGB& a = img.at(t.i0, t.j0);
+  const RGB& b = img.at(t.i1, t.j0);
+  const RGB& c = img.at(t.i0, t.j1);
+  const RGB& d = img.at(t.i1, t.j1);
   RGB r;
   for (int k = 0; k < 3; ++k) {
     const float top = a[k] + fx * (b[k] - a[k]);

@@ -7,6 +7,8 @@
 // zeros and decodes garbage "successfully"), and an atomic write.
 #pragma once
 
+#include <cstdint>
+
 #include <string>
 #include <vector>
 
@@ -68,6 +70,18 @@ Image rotate90(const Image& img);
 /// centre at (i + 0.5, j + 0.5). Coordinates outside the centres are clamped to the border
 /// pixels (clamp-to-edge). \pre !img.empty()
 RGB sample_bilinear(const Image& img, double x, double y);
+
+/// The four pixels and weights sample_bilinear blends at (x, y) in a width x height image:
+/// (i0, j0), (i1, j0), (i0, j1), (i1, j1), weighted by the fractions fx across and fy down.
+/// (rasterise_level_inverse inverts exactly this resampling.) \pre width, height >= 1
+struct BilinearTaps {
+  int i0, j0, i1, j1;
+  double fx, fy;
+};
+BilinearTaps bilinear_taps(int width, int height, double x, double y);
+
+/// A channel value as save_png writes it: clamped to [0, 1] (NaN as 0), times 255, rounded.
+std::uint8_t to_8bit(float v);
 
 /// The centred min(W, H) x min(W, H) square (offset floor((W - side) / 2), floor((H - side) / 2)).
 Image crop_square_centre(const Image& img);

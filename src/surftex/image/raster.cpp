@@ -149,13 +149,10 @@ Image rasterise_level_inverse(const HierarchyLevel& level, const FaceSignal& sig
     const Vec3& c = level.centroid[f];
     const double x = c.x, y = H - c.y;
     if (!(x >= 0 && x <= W && y >= 0 && y <= H)) continue;
-    const double u = std::clamp(x - 0.5, 0.0, W - 1), v = std::clamp(y - 0.5, 0.0, H - 1);
-    const int i0 = std::min(static_cast<int>(u), width - 1), j0 = std::min(static_cast<int>(v), height - 1);
-    const int i1 = std::min(i0 + 1, width - 1), j1 = std::min(j0 + 1, height - 1);
-    const double fx = u - i0, fy = v - j0;
+    const BilinearTaps t = bilinear_taps(width, height, x, y);
     auto at = [&](int i, int j) { return static_cast<std::size_t>(j) * width + i; };
-    rows.push_back({{at(i0, j0), at(i1, j0), at(i0, j1), at(i1, j1)},
-                    {(1 - fx) * (1 - fy), fx * (1 - fy), (1 - fx) * fy, fx * fy},
+    rows.push_back({{at(t.i0, t.j0), at(t.i1, t.j0), at(t.i0, t.j1), at(t.i1, t.j1)},
+                    {(1 - t.fx) * (1 - t.fy), t.fx * (1 - t.fy), (1 - t.fx) * t.fy, t.fx * t.fy},
                     f});
   }
   if (rows.empty())
