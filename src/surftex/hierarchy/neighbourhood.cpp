@@ -113,19 +113,12 @@ Stencil derive_stencil(int size) {
 }  // namespace
 
 const Stencil& stencil(int size) {
-  if (size != 12 && size != 36 && size != 72) throw std::invalid_argument("neighbourhood size must be 12, 36 or 72");
-  static Stencil s12, s36, s72;
-  static std::once_flag once12, once36, once72;
-  if (size == 12) {
-    std::call_once(once12, [] { s12 = derive_stencil(12); });
-    return s12;
-  }
-  if (size == 72) {
-    std::call_once(once72, [] { s72 = derive_stencil(72); });
-    return s72;
-  }
-  std::call_once(once36, [] { s36 = derive_stencil(36); });
-  return s36;
+  const int i = size == 12 ? 0 : size == 36 ? 1 : size == 72 ? 2 : -1;
+  if (i < 0) throw std::invalid_argument("neighbourhood size must be 12, 36 or 72");
+  static Stencil s[3];
+  static std::once_flag once[3];
+  std::call_once(once[i], [&] { s[i] = derive_stencil(size); });
+  return s[i];
 }
 
 bool Neighbourhoods::complete(Index f) const {

@@ -24,8 +24,6 @@ PlaneRender parse_plane_render(const std::string& name) {
   throw InvalidArgument("unknown --render '" + name + "': use nearest or inverse");
 }
 
-std::string to_string(PlaneRender render) { return render == PlaneRender::kInverse ? "inverse" : "nearest"; }
-
 Image plane_image(const FaceHierarchy& plane, const FaceSignal& finest, int n, PlaneRender render) {
   // The grid's rows start at y = 0; the image shows its bottom n rows.
   if (render == PlaneRender::kInverse) return rasterise_level_inverse(plane.finest(), finest, n, n);

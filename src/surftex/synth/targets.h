@@ -22,7 +22,6 @@ enum class PlaneRender {
 
 /// "nearest" or "inverse". \throw InvalidArgument anything else.
 PlaneRender parse_plane_render(const std::string& name);
-std::string to_string(PlaneRender render);
 
 /// The finest level of a plane_target hierarchy, rasterised back to an n x n image.
 Image plane_image(const FaceHierarchy& plane, const FaceSignal& finest, int n,
