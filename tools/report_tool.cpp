@@ -358,10 +358,9 @@ int main(int argc, char** argv) {
       if (static_cast<surftex::Index>(m.face_colours.size()) != P.finest().num_faces())
         throw surftex::InvalidArgument(std::string("render-inverse: '") + argv[2] + "' is not a --plane " + argv[3] +
                                        " --levels " + argv[4] + " result");
-      surftex::FaceSignal f(m.face_colours.size());
-      for (std::size_t i = 0; i < f.size(); ++i)
-        for (int c = 0; c < 3; ++c) f[i][c] = m.face_colours[i][c] / 255.f;
-      surftex::save_png(surftex::plane_image(P, f, n, surftex::PlaneRender::kInverse), argv[5]);
+      surftex::save_png(surftex::plane_image(P, surftex::face_signal_from_8bit(m.face_colours), n,
+                                             surftex::PlaneRender::kInverse),
+                        argv[5]);
       return 0;
     }
     if (cmd == "crop" && argc == 5) {

@@ -45,4 +45,12 @@ using RGB = std::array<float, 3>;
 /// A signal with one RGB value per face of one triangulation (one level of a hierarchy).
 using FaceSignal = std::vector<RGB>;
 
+/// 8-bit colours (a PLY's face colours, MeshData::face_colours) as a FaceSignal: code / 255.
+inline FaceSignal face_signal_from_8bit(const std::vector<std::array<std::uint8_t, 3>>& colours) {
+  FaceSignal s(colours.size());
+  for (std::size_t f = 0; f < colours.size(); ++f)
+    for (int c = 0; c < 3; ++c) s[f][c] = colours[f][c] / 255.f;
+  return s;
+}
+
 }  // namespace surftex

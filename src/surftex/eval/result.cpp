@@ -149,9 +149,7 @@ ResultTexture load_result(const std::string& path, int levels, const InputLimits
     throw FormatError("result '" + path + "' has no face colours; give a PLY written by surftex synth");
   // Metrics are unit-free: a result in absurd units is evaluated scaled by a power of two.
   scale_by_power_of_two(d.mesh, -unit_exponent(d.mesh));
-  FaceSignal colours(d.face_colours.size());
-  for (std::size_t f = 0; f < colours.size(); ++f)
-    for (int c = 0; c < 3; ++c) colours[f][c] = d.face_colours[f][c] / 255.0f;
+  const FaceSignal colours = face_signal_from_8bit(d.face_colours);
   try {
     return result_from_mesh(d.mesh, colours, levels);
   } catch (const TopologyError& e) {

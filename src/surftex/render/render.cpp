@@ -225,11 +225,7 @@ Image render_preview(const TriMesh& mesh, const FaceSignal& colours, const Rende
 
 Image render_preview(const TriMesh& mesh, const std::vector<std::array<std::uint8_t, 3>>& colours,
                      const RenderOptions& options) {
-  FaceSignal signal(colours.size());
-  for (std::size_t f = 0; f < colours.size(); ++f) {
-    for (int k = 0; k < 3; ++k) signal[f][k] = colours[f][k] / 255.f;
-  }
-  return render_preview(mesh, signal, options);
+  return render_preview(mesh, face_signal_from_8bit(colours), options);
 }
 
 }  // namespace surftex
