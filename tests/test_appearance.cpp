@@ -65,9 +65,7 @@ SynthesisOptions appearance_options() {
 TEST(Appearance, QueryOfACopiedSampleIsTheCandidate) {
   int K = 3;
   const Image s = sample_of("burlwood.png", K);
-  ExemplarOptions eo;
-  eo.levels = K;
-  const Exemplar ex(s, eo);
+  const Exemplar ex(s, ExemplarOptions{.levels = K});
   for (int k : {0, K - 1}) {
     const AppearanceSpace app(ex, k, AppearanceOptions{});
     const CandidateSet& C = app.candidates();
@@ -103,9 +101,7 @@ TEST(Appearance, QueryOfACopiedSampleIsTheCandidate) {
 TEST(Appearance, RotationsAreSectorShiftsOfBothParts) {
   int K = 3;
   const Image s = sample_of("burlwood.png", K);
-  ExemplarOptions eo;
-  eo.levels = K;
-  const Exemplar ex(s, eo);
+  const Exemplar ex(s, ExemplarOptions{.levels = K});
   const int k = K - 1;
   const AppearanceSpace app(ex, k, AppearanceOptions{});
   const FaceSignal& G = ex.pyramid(0).G[k];

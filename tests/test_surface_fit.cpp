@@ -50,8 +50,7 @@ TEST(SurfaceFit, BunnyEarTipsAreKept) {
   const TriMesh input = load("bunny");
   const SurfaceReference ref(input);
   RemeshOptions ro{.target_faces = base_target_faces(50000, 4)};
-  SurfaceFitOptions none;
-  none.tip_rounds = 0;
+  const SurfaceFitOptions none{.tip_rounds = 0};
   const FaceHierarchy plain = fit_surface_hierarchy(ref, ro, none);
   SurfaceFitReport rep;
   const FaceHierarchy H = fit_surface_hierarchy(ref, ro, {}, &rep);
@@ -95,9 +94,7 @@ TEST(SurfaceFit, ElephantTipsAndSameBytesOnOneAndTwoThreads) {
   const TriMesh input = load("elephant");
   const SurfaceReference ref(input);
   RemeshOptions ro{.target_faces = base_target_faces(20000, 3)};
-  SurfaceFitOptions none;
-  none.levels = 3;
-  none.tip_rounds = 0;
+  const SurfaceFitOptions none{.levels = 3, .tip_rounds = 0};
   const SurfaceFit before = measure_surface_fit(ref, fit_surface_hierarchy(ref, ro, none).finest().mesh);
   const int saved = omp_get_max_threads();
   TriMesh fine[2];

@@ -302,9 +302,7 @@ TEST(CoherenceBias, SlopeOverTheLevels) {
 TEST(CoherenceBias, TheRuleOnOneQuery) {
   int K = 3;
   const Image s = sample_of("burlwood.png", K);
-  ExemplarOptions eo;
-  eo.levels = K;
-  const Exemplar ex(s, eo);
+  const Exemplar ex(s, ExemplarOptions{.levels = K});
   const CandidateSet& C = ex.candidates(K - 1);
   const auto search = make_search(SearchKind::kExact, C);
   Query q;

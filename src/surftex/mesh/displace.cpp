@@ -395,8 +395,9 @@ double tri_min_angle_deg(const Vec3& a, const Vec3& b, const Vec3& c) {
 
 // Tangential relaxation on the input surface (the Lloyd step of Alliez et al. 2003 that the
 // remesher's smoothing uses, docs/remeshing.md step 3): each movable new vertex of `fine`
-// (indices nvc + i with movable[i]; 2: kept off the input, snapped back first) goes to the area-weighted mean of its faces' centroids,
-// moved in the tangent plane (the area-weighted normal of its faces), and then onto the input
+// (indices nvc + i with movable[i]; 2: kept off the input, snapped back first) goes to the
+// area-weighted mean of its faces' centroids, moved in the tangent plane (the area-weighted
+// normal of its faces), and then onto the input
 // (closest point). Displacing the new vertices along the domain normals by different amounts
 // bunches them where the input curves away from a coarse domain (ear tips, a funnel, next to
 // a rim), and there triangles become slivers; the relaxation spreads them out again without
