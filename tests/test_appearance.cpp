@@ -53,7 +53,7 @@ SynthesisOptions appearance_options() {
   SynthesisOptions opt;
   opt.method = Method::kAppearance;
   opt.coherence = 1.0;
-  opt.passes = 2;
+  opt.passes = {2};
   opt.seed = 5;
   return opt;
 }

@@ -388,7 +388,7 @@ TEST(Eval, SynthStatsRoundTrip) {
   s.search = "approx";
   s.approx_from_level = 2;
   s.penalty_base = 2;
-  s.passes = 2;
+  s.passes = {2};
   s.sample = {"a.png", 64, 48, 48};
   s.mesh = "m.obj";
   s.reuse = {{1, 3, 1.5, 0.25}, {2, 7, 2.5, 0.125}};
@@ -406,6 +406,9 @@ TEST(Eval, SynthStatsRoundTrip) {
   s.mesh.reset();
   s.plane = 96;
   EXPECT_EQ(parse_synth_stats(to_json(s)).plane, 96);
+  EXPECT_EQ(t.passes, std::vector<int>{2});
+  s.passes = {2, 2, 1};  // per level: written and read back as a list
+  EXPECT_EQ(parse_synth_stats(to_json(s)).passes, (std::vector<int>{2, 2, 1}));
 }
 
 // ---------------------------------------------------------------- every method end to end

@@ -194,7 +194,7 @@ TEST(Synthesis, PreparedSearchesGiveTheSameOutput) {
       SynthesisOptions opt;
       opt.seed = 3;
       opt.search = kind;
-      opt.passes = passes;
+      opt.passes = {passes};
       const PreparedSearches prepared = prepare_searches(ex, kind);
       ASSERT_EQ(prepared.level.size(), static_cast<std::size_t>(K));
       const SynthesisResult a = synthesize(ex, plane, ops, opt);
@@ -214,6 +214,42 @@ TEST(Synthesis, PreparedSearchesGiveTheSameOutput) {
   const Exemplar other(s, eo);
   const PreparedSearches elsewhere = prepare_searches(other, SearchKind::kExact);
   EXPECT_THROW(synthesize(ex, plane, ops, opt, &elsewhere), InvalidArgument);
+}
+
+// Passes per level: {2, 2, 1} runs the levels below the last exactly as two passes
+// everywhere does (same choices, same signal), and one pass at the last: as many searches as
+// faces (plus the re-searched speculations), fewer than with two. A list of the wrong length
+// or a zero is refused.
+TEST(Synthesis, PassesPerLevel) {
+  int K = 3;  // (sample_of may lower it)
+  const Image s = sample_of("burlwood.png", K);
+  ExemplarOptions eo;
+  eo.levels = K;
+  const Exemplar ex(s, eo);
+  const FaceHierarchy plane = plane_target(24, K);
+  const PyramidOps ops(plane);
+  SynthesisOptions two;
+  two.seed = 5;
+  two.passes = {2};
+  SynthesisOptions mixed = two;
+  mixed.passes = {2, 2, 1};
+  const SynthesisResult a = synthesize(ex, plane, ops, two);
+  const SynthesisResult b = synthesize(ex, plane, ops, mixed);
+  for (int k = 0; k + 1 < K; ++k) {
+    EXPECT_EQ(a.levels[k].choice, b.levels[k].choice) << "level " << k;
+    EXPECT_EQ(a.G[k], b.G[k]) << "level " << k;
+    EXPECT_EQ(a.levels[k].searches, b.levels[k].searches) << "level " << k;
+  }
+  const std::int64_t nf = plane.level(K - 1).num_faces();
+  EXPECT_GE(b.levels[K - 1].searches, nf);
+  EXPECT_LT(b.levels[K - 1].searches, a.levels[K - 1].searches);
+  EXPECT_GE(a.levels[K - 1].searches, 2 * nf);
+  EXPECT_NE(a.G.back(), b.G.back());
+  for (const std::vector<int>& bad : {std::vector<int>{1, 1}, std::vector<int>{0}, std::vector<int>{1, 0, 1}}) {
+    SynthesisOptions o;
+    o.passes = bad;
+    EXPECT_THROW(synthesize(ex, plane, ops, o), InvalidArgument);
+  }
 }
 
 // The job builds the exemplar and its search structures on a second thread while it remeshes
@@ -257,7 +293,7 @@ TEST(CoherenceBias, ExactEqualsBruteForceAndThreads) {
     SynthesisOptions opt;
     opt.search = kind;
     opt.coherence = 1.0;
-    opt.passes = 2;
+    opt.passes = {2};
     opt.seed = 5;
     const auto r = run_plane(s, K, 32, opt);
     omp_set_num_threads(saved);
@@ -267,7 +303,7 @@ TEST(CoherenceBias, ExactEqualsBruteForceAndThreads) {
   EXPECT_EQ(exact, synth(SearchKind::kBrute, 1));
   EXPECT_EQ(exact, synth(SearchKind::kExact, 1));
   SynthesisOptions paper;
-  paper.passes = 2;
+  paper.passes = {2};
   paper.seed = 5;
   EXPECT_NE(exact, run_plane(s, K, 32, paper)->result.G.back());  // the bias changes choices
   SynthesisOptions bad;
@@ -282,7 +318,7 @@ TEST(CoherenceBias, SlopeOverTheLevels) {
   const Image s = sample_of("burlwood.png", K);
   SynthesisOptions opt;
   opt.coherence = 1.0;
-  opt.passes = 2;
+  opt.passes = {2};
   opt.seed = 5;
   const FaceSignal base = run_plane(s, K, 32, opt)->result.G.back();
   opt.coherence_slope = 1.0;

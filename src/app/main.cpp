@@ -124,7 +124,8 @@ int main(int argc, char** argv) {
   synth->add_option("--approx-from", job.synthesis.coherent_from_level,
                     "--search approx: levels from this one on choose among coherent candidates only")
       ->capture_default_str();
-  synth->add_option("--passes", job.synthesis.passes, "matching passes per level")->capture_default_str();
+  synth->add_option("--passes", job.synthesis.passes, "matching passes, one per level or one for all")
+      ->capture_default_str();
   synth->add_option("--coherence", job.synthesis.coherence,
                     "coherence bias kappa: prefer the neighbours' coherent candidates (keeps elements whole; 0: off)")
       ->capture_default_str();

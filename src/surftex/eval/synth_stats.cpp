@@ -21,7 +21,8 @@ std::string to_json(const SynthStats& s) {
   j["search"] = s.search;
   if (s.approx_from_level) j["approx_from_level"] = *s.approx_from_level;
   j["penalty_base"] = s.penalty_base;
-  j["passes"] = s.passes;
+  // One number where every level has the same passes (the file's old form), else one per level.
+  if (s.passes.size() == 1) j["passes"] = s.passes[0]; else j["passes"] = s.passes;
   if (s.coherence > 0) j["coherence"] = s.coherence, j["coherence_slope"] = s.coherence_slope;
   j["sample"] = {{"path", s.sample.path}, {"width", s.sample.width}, {"height", s.sample.height}, {"used_px", s.sample.used_px}};
   if (s.mesh) j["mesh"] = *s.mesh; else j["plane"] = s.plane;
@@ -77,7 +78,8 @@ SynthStats parse_synth_stats(const std::string& text) {
     get("search", s.search);
     if (j.contains("approx_from_level")) s.approx_from_level = j["approx_from_level"].get<int>();
     get("penalty_base", s.penalty_base);
-    get("passes", s.passes);
+    if (j.contains("passes") && j["passes"].is_number()) s.passes = {j["passes"].get<int>()};
+    else get("passes", s.passes);
     get("coherence", s.coherence);
     get("coherence_slope", s.coherence_slope);
     if (j.contains("sample") && j["sample"].is_object()) {

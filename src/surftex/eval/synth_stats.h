@@ -31,7 +31,7 @@ struct SynthStats {
   std::string method, search;
   std::optional<int> approx_from_level;  ///< --search approx only
   double penalty_base = 0;
-  int passes = 0;
+  std::vector<int> passes;  ///< one for all levels, or one per level
   double coherence = 0;  ///< the coherence bias kappa (written when > 0)
   double coherence_slope = 1;  ///< its slope over the levels (written with it)
   struct Sample {

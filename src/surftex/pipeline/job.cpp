@@ -81,7 +81,10 @@ void validate(const SynthJob& job) {
   if (job.scale && !(*job.scale > 0 && std::isfinite(*job.scale)))
     throw InvalidArgument("--scale must be a positive length in mesh units");
   check_levels(job.levels);
-  check_range(job.synthesis.passes, 1, kMaxPasses, "--passes must be between 1 and " + std::to_string(kMaxPasses));
+  const std::vector<int>& passes = job.synthesis.passes;
+  if (passes.size() != 1 && passes.size() != static_cast<std::size_t>(job.levels))
+    throw InvalidArgument("--passes: give one per level (" + std::to_string(job.levels) + ") or one for all");
+  for (int p : passes) check_range(p, 1, kMaxPasses, "--passes must be between 1 and " + std::to_string(kMaxPasses));
   check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,
               "--penalty must be a number in [1, 1e6] (1 turns the count penalty off)");
   check_levels(job.synthesis.coherent_from_level, "--approx-from");

@@ -275,7 +275,10 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
                    prepared->appearance.size() != (appearance ? static_cast<std::size_t>(K) : 0u) ||
                    (appearance && !(prepared->appearance[0]->options() == opt.appearance))))
     throw InvalidArgument("the prepared searches belong to another sample, search kind or method");
-  if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
+  if (opt.passes.size() != 1 && opt.passes.size() != static_cast<std::size_t>(K))
+    throw InvalidArgument("passes: give one per level (" + std::to_string(K) + ") or one for all");
+  for (int p : opt.passes)
+    if (p < 1) throw InvalidArgument("passes must be at least 1");
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
     throw InvalidArgument("--coherence must be in [0, " + std::to_string(static_cast<int>(kMaxCoherence)) + "] (0: off)");
@@ -320,7 +323,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       random_init(ex, k, rng, G, src, nf);
     }
     const bool copy_l = laplacian && k + 1 < K;
-    const int passes_here = (opt.method == Method::kWeiLevoy && k > 0) ? 2 : opt.passes;
+    const int passes_k = opt.passes.size() == 1 ? opt.passes[0] : opt.passes[k];
+    const int passes_here = (opt.method == Method::kWeiLevoy && k > 0) ? 2 : passes_k;
     if (opt.progress) opt.progress({k, K, 0, static_cast<std::int64_t>(nf) * passes_here, 0, passes_here});
     if (copy_l) {
       L[k + 1].assign(target.level(k + 1).num_faces(), RGB{0.f, 0.f, 0.f});
@@ -364,7 +368,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       two = two_level_candidates(ex, k, build_neighbourhoods(al.conn, al.num_faces(), 12));
       passes = {{&two, true}, {&ex.candidates(k), false}};
     } else {
-      for (int p = 0; p < opt.passes; ++p) passes.push_back({osearch ? &osearch->candidates() : &level_cands, false});
+      for (int p = 0; p < passes_k; ++p) passes.push_back({osearch ? &osearch->candidates() : &level_cands, false});
     }
     const int np = static_cast<int>(passes.size());
     // The search structure of the level's own candidates: the prepared one if given, else one

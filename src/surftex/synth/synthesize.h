@@ -57,8 +57,10 @@ using ProgressCallback = std::function<void(const ProgressEvent&)>;
 
 struct SynthesisOptions {
   Method method = Method::kPaper;
-  /// Matching passes per level (the paper: one). Wei & Levoy's two passes are its own.
-  int passes = 1;
+  /// Matching passes: one value for every level, or one per level (the paper: one). Extra
+  /// passes buy structure at the coarse levels, where the elements are placed, and cost most
+  /// at the finest, which holds 3/4 of the faces. Wei & Levoy's two passes are its own.
+  std::vector<int> passes = {1};
   /// The count penalty multiplies the Euclidean distance by base^(c[j] - c_min); 1 turns it off.
   double penalty_base = 2.0;
   std::uint64_t seed = 0;
