@@ -9,13 +9,17 @@
 // SurfaceReferenceOptions::max_ray_factor, SURFTEX_RELAX relax_rounds, SURFTEX_SNAP=0 snap_kept off,
 // SURFTEX_TIP_ROUNDS / SURFTEX_TIP_PCT / SURFTEX_TIP_SPACING the SurfaceFitOptions; SURFTEX_DEBUG=1 prints the worst face and thinnest
 // triangle of each displaced level to stderr, SURFTEX_DEBUG=2 also the farthest faces (with their
-// vertices' distances to the input) and the new vertices off the input per level.
+// vertices' distances to the input), the new vertices off the input per level and the flipped
+// faces per connected component and per 2-unit cell.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <functional>
+#include <map>
+#include <tuple>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -116,6 +120,37 @@ int main(int argc, char** argv) {
                 mx = std::max(mx, dv);
               }
               std::fprintf(stderr, "  level %d: %d new vertices off the input by > 0.2 %%, max %.3f %%\n", k, off, 100 * mx);
+            }
+            {
+              // Flipped faces per connected component, and the 2-unit cells with the most of them.
+              std::vector<Index> parent(static_cast<std::size_t>(fm.num_vertices()));
+              for (Index v = 0; v < fm.num_vertices(); ++v) parent[static_cast<std::size_t>(v)] = v;
+              std::function<Index(Index)> root = [&](Index v) {
+                return parent[static_cast<std::size_t>(v)] == v ? v : parent[static_cast<std::size_t>(v)] = root(parent[static_cast<std::size_t>(v)]);
+              };
+              for (const auto& t : fm.faces) parent[static_cast<std::size_t>(root(t[1]))] = parent[static_cast<std::size_t>(root(t[2]))] = root(t[0]);
+              std::map<Index, std::pair<int, int>> per_component;  // (faces, flipped)
+              std::map<std::tuple<int, int, int>, int> cells;
+              for (Index f = 0; f < fm.num_faces(); ++f) {
+                Vec3 n_in;
+                const Vec3 c = face_centroid(fm, f);
+                ref.closest_point(c, &n_in);
+                const bool flipped = !(dot(face_normal(fm, f), n_in) > 0);
+                auto& pc = per_component[root(fm.faces[f][0])];
+                ++pc.first;
+                pc.second += flipped;
+                if (flipped) ++cells[{(int)std::floor(c.x / 2), (int)std::floor(c.y / 2), (int)std::floor(c.z / 2)}];
+              }
+              for (const auto& [r, pc] : per_component)
+                std::fprintf(stderr, "  component of vertex %d: %d faces, %d flipped\n", (int)r, pc.first, pc.second);
+              std::vector<std::pair<int, std::tuple<int, int, int>>> by_count;
+              for (const auto& [k, n] : cells) by_count.emplace_back(n, k);
+              std::sort(by_count.rbegin(), by_count.rend());
+              for (std::size_t i = 0; i < by_count.size() && i < 6; ++i)
+                std::fprintf(stderr, "  flipped faces in the cell [%d, %d) x [%d, %d) x [%d, %d): %d\n",
+                             2 * std::get<0>(by_count[i].second), 2 * std::get<0>(by_count[i].second) + 2,
+                             2 * std::get<1>(by_count[i].second), 2 * std::get<1>(by_count[i].second) + 2,
+                             2 * std::get<2>(by_count[i].second), 2 * std::get<2>(by_count[i].second) + 2, by_count[i].first);
             }
             for (const auto& [d, f] : fd) {
               if (shown.size() >= 12 || d < 0.003 * ref.diagonal()) break;

@@ -302,16 +302,11 @@ TEST(Displace, NoSliversOnSharedMeshes) {
     const SurfaceReference ref(input);
     const Built b = build(input, ref, 20000, 3);
     const SurfaceFit fit = measure_surface_fit(ref, b.displaced.finest().mesh, FidelityOptions{20000, 1});
-    // teapot_unclean is the exception (issue 19 not met there): faces stretch across its lid's
-    // knob stem, a groove narrower than a base edge, and their angles are whatever the levels
-    // give: 3.66 degrees at 20k faces, K = 3, since kept vertices snap back onto the input
-    // (5.16 without the snap; 5.5-6.5 at K = 4).
-    EXPECT_GE(fit.min_angle_deg, std::strcmp(name, "teapot_unclean") != 0 ? 5.0 : 3.0) << name;
+    EXPECT_GE(fit.min_angle_deg, 5.0) << name;
     Index relaxed = 0;
     for (const DisplaceReport& r : b.reports) relaxed += r.relaxed;
     EXPECT_GT(relaxed, 0) << name;
-    // teapot_unclean (overlapping sheets, open spout) is the exception: 2.5 % there.
-    if (std::strcmp(name, "teapot_unclean") != 0) EXPECT_LE(fit.flipped_faces, fit.faces / 100) << name;
+    EXPECT_LE(fit.flipped_faces, fit.faces / 100) << name;
   }
   // Without the relaxation mech_holes has a degenerate face.
   const TriMesh input = load("mech_holes");
@@ -320,6 +315,23 @@ TEST(Displace, NoSliversOnSharedMeshes) {
   const SurfaceReference ref(input, so);
   const Built b = build(input, ref, 20000, 3);
   EXPECT_LT(measure_surface_fit(ref, b.displaced.finest().mesh, FidelityOptions{1000, 1}).min_angle_deg, 5.0);
+}
+
+// teapot_unclean's lid sits half a unit inside the body's lip; both rims lie at y = 4.125 and
+// run opposite ways. The body's base rim used to end up on the lid's rim curve, and each
+// level then sent the rim's new vertices halfway round the lid's loop, the wrong way (moves of
+// 31 % of the diagonal across the opening; max 3.6 %, mean 0.29 % at 20k faces, K = 3). Every
+// level stays on the input now: no new vertex moves more than a few base edges, and the
+// issue's targets hold.
+TEST(Displace, TeapotLidAndBodyKeepTheirOwnRims) {
+  const TriMesh input = load("teapot_unclean");
+  const SurfaceReference ref(input);
+  const Built b = build(input, ref, 20000, 3);
+  for (const DisplaceReport& r : b.reports) EXPECT_LT(r.max_move, 0.05 * ref.diagonal());
+  const SurfaceFit fit = measure_surface_fit(ref, b.displaced.finest().mesh, FidelityOptions{50000, 1});
+  EXPECT_LE(fit.fidelity.mean_pct, 0.1);
+  EXPECT_LE(fit.fidelity.max_pct, 1.0);
+  EXPECT_LE(fit.flipped_faces, fit.faces / 100);
 }
 
 TEST(Displace, SameBytesOnOneAndTwoThreads) {

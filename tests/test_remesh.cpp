@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -441,4 +442,77 @@ TEST(Remesh, HugeInputIsRemeshedFromASimplifiedCopy) {
   opts.keep_vertices.clear();
   opts.max_working_faces = -1;
   EXPECT_THROW(remesh_to_base(input, opts), InvalidArgument);
+}
+
+namespace {
+
+// Each face's connected component (faces sharing a vertex), numbered from 0.
+std::vector<int> face_components(const TriMesh& m, int* count) {
+  std::vector<Index> parent(static_cast<std::size_t>(m.num_vertices()));
+  for (Index v = 0; v < m.num_vertices(); ++v) parent[static_cast<std::size_t>(v)] = v;
+  auto root = [&](Index v) {
+    while (parent[static_cast<std::size_t>(v)] != v) v = parent[static_cast<std::size_t>(v)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(v)])];
+    return v;
+  };
+  for (const auto& t : m.faces) {
+    parent[static_cast<std::size_t>(root(t[1]))] = root(t[0]);
+    parent[static_cast<std::size_t>(root(t[2]))] = root(t[0]);
+  }
+  std::map<Index, int> id;
+  std::vector<int> out;
+  for (const auto& t : m.faces) out.push_back(id.emplace(root(t[0]), static_cast<int>(id.size())).first->second);
+  *count = static_cast<int>(id.size());
+  return out;
+}
+
+// The faces of `m` whose component is c (vertices renumbered).
+TriMesh component_mesh(const TriMesh& m, const std::vector<int>& comp, int c) {
+  TriMesh out;
+  std::map<Index, Index> map;
+  for (Index f = 0; f < m.num_faces(); ++f) {
+    if (comp[static_cast<std::size_t>(f)] != c) continue;
+    std::array<Index, 3> t;
+    for (int i = 0; i < 3; ++i) {
+      const auto [it, added] = map.emplace(m.faces[f][i], out.num_vertices());
+      if (added) out.positions.push_back(m.positions[m.faces[f][i]]);
+      t[i] = it->second;
+    }
+    out.faces.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace
+
+// An input of several components is remeshed part by part: every base vertex lies on the part
+// of the input its component stands for. teapot_unclean's lid sits half a unit inside the
+// body's lip (both rims at y = 4.125, running opposite ways): CGAL's relaxation pulled the
+// lip's crease ring and the body's rim inward, the projection and the border snap put them onto
+// the lid, and base faces of the body lay on the lid, turned against it (22 body vertices
+// 0.8-1.3 units off the body; 2,300 flipped finest faces once the rim was on the right loop).
+TEST(Remesh, EachComponentStaysOnItsOwnPart) {
+  const TriMesh input = load("teapot_unclean");
+  RemeshOptions ro;
+  ro.target_faces = 760;  // (the base of 50,000 finest faces, K = 4)
+  const TriMesh base = remesh_to_base(input, ro);
+  int n_in = 0, n_base = 0;
+  const std::vector<int> in_comp = face_components(input, &n_in), base_comp = face_components(base, &n_base);
+  ASSERT_EQ(n_in, 4);
+  ASSERT_EQ(n_base, n_in);
+  std::vector<SurfaceReference> parts;
+  for (int c = 0; c < n_in; ++c) parts.emplace_back(component_mesh(input, in_comp, c));
+  Vec3 lo, hi;
+  bounding_box(input, lo, hi);
+  const double diagonal = distance(lo, hi);
+  for (int c = 0; c < n_base; ++c) {
+    const TriMesh part = component_mesh(base, base_comp, c);
+    // Its input part: the one nearest to all of its vertices.
+    double best = std::numeric_limits<double>::infinity();
+    for (const SurfaceReference& ref : parts) {
+      double worst = 0;
+      for (const Vec3& p : part.positions) worst = std::max(worst, distance(ref.closest_point(p), p));
+      best = std::min(best, worst);
+    }
+    EXPECT_LE(best, 1e-4 * diagonal) << "base component " << c << " (" << part.num_faces() << " faces)";
+  }
 }

@@ -20,6 +20,7 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 
 #include "surftex/core/error.h"
+#include "surftex/mesh/oriented_border.h"
 #include "surftex/mesh/subdivide.h"
 
 namespace surftex {
@@ -224,13 +225,17 @@ struct SurfaceReference::Impl {
   std::vector<double> loop_length;
   std::vector<Index> loop_of, loop_edge;
 
-  // Arc position of the boundary point nearest p: (loop, arc length).
-  std::pair<Index, double> boundary_arc(const Vec3& p) const {
-    const auto hit = border.tree->closest_point_and_primitive(p3(p));
-    const std::size_t i = static_cast<std::size_t>(hit.second - border.segs.cbegin());
+  // Arc position of the boundary point nearest p: (loop, arc length). Where loops of two
+  // components coincide and run opposite ways, the one whose segment runs along `dir`
+  // (oriented_border.h; on the other one the halfway point lies across the opening). Only
+  // exact ties: the coarse boundary vertices lie on their own loop (the remesher snaps them
+  // there, and every level puts its new ones there).
+  std::pair<Index, double> boundary_arc(const Vec3& p, const Vec3& dir) const {
+    std::size_t i = 0;
+    const Vec3 on = v3(border_detail::closest_along(*border.tree, border.segs, p3(p), dir, diagonal, 1e-6 * diagonal, &i));
     const Index l = loop_of[i], e = loop_edge[i];
     const Vec3 a = loop_points[l][e];
-    return {l, loop_arc[l][e] + distance(v3(hit.first), a)};
+    return {l, loop_arc[l][e] + distance(on, a)};
   }
   Vec3 boundary_point(Index l, double arc) const {
     const auto& cum = loop_arc[l];
@@ -248,8 +253,8 @@ struct SurfaceReference::Impl {
   // (a coarse boundary halfedge a -> b has its face on the same side as the input's boundary
   // halfedges); nullopt when a and b are nearest to different loops.
   std::optional<Vec3> boundary_midpoint(const Vec3& a, const Vec3& b) const {
-    const auto [la, sa] = boundary_arc(a);
-    const auto [lb, sb] = boundary_arc(b);
+    const auto [la, sa] = boundary_arc(a, b - a);
+    const auto [lb, sb] = boundary_arc(b, b - a);
     if (la != lb) return std::nullopt;
     double delta = sb - sa;
     if (delta < 0) delta += loop_length[la];

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <memory>
 #include <limits>
 #include <optional>
 #include <string>
@@ -28,6 +29,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/mesh/decimate.h"
+#include "surftex/mesh/oriented_border.h"
 
 namespace surftex {
 
@@ -53,6 +55,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr const char* kCreaseProperty = "e:surftex_crease";
 constexpr const char* kPinProperty = "v:surftex_pinned";  // RemeshOptions::keep_vertices
 constexpr const char* kPinPointProperty = "v:surftex_pin_point";  // ... and their positions
+constexpr const char* kComponentProperty = "v:surftex_component";  // ComponentTrees
 
 // Tuning measured on the test meshes (docs/remeshing.md); not options because none of them
 // needed changing between meshes.
@@ -252,12 +255,83 @@ Index mark_creases(SM& sm, CreaseMap crease, double angle_deg, double min_chain_
 // part lies elsewhere on the surface; along the normal it comes back where it belongs
 // (bunny at 2000 faces: smallest angle after CGAL 15 degrees with closest points, 35 with this).
 
+// Projection onto the vertex's own part of the input. An input of several components (each
+// remeshed on its own: remesh_to_base keeps the number of components) can have parts side by
+// side: teapot_unclean's lid sits half a unit inside the body's lip, and the body's vertices
+// next to the lip were projected onto the lid (relaxation moved them over it, the nearer hit
+// along the normal was the lid's top): base faces of the body lay on the lid, turned against
+// it (2,300 of 48,500 finest faces flipped). With more than one component each gets its own
+// tree, and each vertex of the mesh being remeshed carries its component (kComponentProperty;
+// a vertex CGAL's splits made takes the one of a neighbour that has one).
+struct ComponentTrees {
+  std::vector<std::unique_ptr<FaceTree>> trees;  // one per component of src (none for one component)
+  std::vector<std::vector<FI>> faces;            // the faces of each tree
+  ComponentTrees(SM& src) {
+    auto comp = src.add_property_map<VI, int>(kComponentProperty, -1).first;
+    int n = 0;
+    std::vector<VI> stack;
+    for (VI s : src.vertices()) {
+      if (comp[s] >= 0 || src.is_isolated(s)) continue;
+      comp[s] = n;
+      stack.assign(1, s);
+      while (!stack.empty()) {
+        const VI v = stack.back();
+        stack.pop_back();
+        for (VI u : src.vertices_around_target(src.halfedge(v)))
+          if (comp[u] < 0) comp[u] = n, stack.push_back(u);
+      }
+      ++n;
+    }
+    if (n <= 1) return;
+    faces.resize(static_cast<std::size_t>(n));
+    for (FI f : src.faces()) faces[static_cast<std::size_t>(comp[src.target(src.halfedge(f))])].push_back(f);
+    for (const auto& fs : faces) {
+      trees.push_back(std::make_unique<FaceTree>(fs.cbegin(), fs.cend(), src));
+      trees.back()->accelerate_distance_queries();
+    }
+  }
+  // The component of v in `mesh` (a copy of src, remeshed), -1 for one component or none known.
+  int component(const SM& mesh, VI v) const {
+    if (trees.empty()) return -1;
+    const auto pm = mesh.property_map<VI, int>(kComponentProperty);
+    if (!pm.second) return -1;
+    auto comp = pm.first;
+    int c = comp[v];
+    if (c < 0) {  // (a vertex CGAL made: the component of a vertex next to it, breadth first)
+      std::vector<VI> front{v}, next;
+      for (int depth = 0; depth < 16 && c < 0 && !front.empty(); ++depth) {
+        next.clear();
+        for (VI w : front) {
+          for (VI u : mesh.vertices_around_target(mesh.halfedge(w))) {
+            if (comp[u] >= 0) {
+              c = comp[u];
+              break;
+            }
+            next.push_back(u);
+          }
+          if (c >= 0) break;
+        }
+        front.swap(next);
+      }
+      if (c >= 0) comp[v] = c;
+    }
+    return c;
+  }
+  // The tree of v's component, or `all`.
+  const FaceTree& of(const SM& mesh, VI v, const FaceTree& all) const {
+    const int c = component(mesh, v);
+    return c < 0 ? all : *trees[static_cast<std::size_t>(c)];
+  }
+};
+
 struct NormalProjection {
   const SM* mesh = nullptr;
   const FaceTree* tree = nullptr;
   double max_dist = 0;
+  const ComponentTrees* parts = nullptr;
 
   Point operator()(VI v) const {
+    const FaceTree& t = parts ? parts->of(*mesh, v, *tree) : *tree;
     const Vec3 p = vec(mesh->point(v));
     Vec3 n;
     for (HI h : mesh->halfedges_around_target(mesh->halfedge(v))) {
@@ -266,8 +340,8 @@ struct NormalProjection {
       n += cross(p - a, c - p);
     }
     if (norm(n) > 0)
-      if (const auto q = cast_line(*tree, p, normalized(n), max_dist)) return point(*q);
-    return tree->closest_point(point(p));
+      if (const auto q = cast_line(t, p, normalized(n), max_dist)) return point(*q);
+    return t.closest_point(point(p));
   }
 };
 
@@ -959,7 +1033,8 @@ std::string topology_string(const Topology& t) {
 // Step 1: CGAL isotropic remeshing at L, with secant corrections of L in log-log space
 // (F ~ L^-slope, slope 2 to start) until the face count is within the tolerance; the run
 // closest to the target is kept.
-SM cgal_remesh(const SM& src, const FaceTree& src_tree, const RemeshOptions& opts, double L, RemeshReport& rep) {
+SM cgal_remesh(const SM& src, const FaceTree& src_tree, const ComponentTrees& parts, const RemeshOptions& opts, double L,
+               RemeshReport& rep) {
   const double target = static_cast<double>(opts.target_faces);
   std::optional<SM> best;
   double best_err = std::numeric_limits<double>::infinity();
@@ -972,7 +1047,7 @@ SM cgal_remesh(const SM& src, const FaceTree& src_tree, const RemeshOptions& opt
     // alone, so an input already near L would keep its face count whatever L says (the
     // sphere stayed at 1,620 faces for a target of 2,000 without this).
     PMP::split_long_edges(edges(work), kPreSplit * L, work, PMP::parameters::edge_is_constrained_map(crease));
-    NormalProjection proj{&work, &src_tree, L};
+    NormalProjection proj{&work, &src_tree, L, &parts};
     const auto params = PMP::parameters::number_of_iterations(opts.iterations)
                             .edge_is_constrained_map(crease)
                             .protect_constraints(opts.keep_boundary_vertices)
@@ -1020,20 +1095,78 @@ SM cgal_remesh(const SM& src, const FaceTree& src_tree, const RemeshOptions& opt
 // CGAL's relaxation slides border vertices along the remeshed border (chords of the input's
 // border curve), and the projection then cannot bring a point off an open surface's edge back:
 // on mech_holes at 1,250 faces, border vertices ended up to 0.75 L beyond the input's rims.
-// Each border vertex goes to the nearest point of the input's border edges (the later steps
-// keep it on them: they move border vertices only along the input's border segments).
+// Each border vertex goes to the nearest point of the input's border edges that run its way
+// (oriented_border.h: teapot_unclean's body rim was put onto the lid's rim, half a unit
+// inside it, by the nearest edge alone); the later steps keep it on them: they move border
+// vertices only along the input's border segments.
 void snap_border_to_input(SM& mesh, const SM& src) {
-  std::vector<Segment> border;
+  std::vector<Segment> border;  // (each in its face's orientation)
   for (EI e : src.edges())
     if (src.is_border(e)) {
-      const HI h = src.halfedge(e);
+      HI h = src.halfedge(e);
+      if (src.is_border(h)) h = src.opposite(h);
       border.emplace_back(src.point(src.source(h)), src.point(src.target(h)));
     }
   if (border.empty()) return;
   SegmentTree tree(border.cbegin(), border.cend());
   tree.accelerate_distance_queries();
-  for (VI v : mesh.vertices())
-    if (mesh.is_border(v)) mesh.point(v) = tree.closest_point(mesh.point(v));
+  const auto bb = CGAL::bbox_3(src.points().begin(), src.points().end());
+  const double scale = std::hypot(bb.xmax() - bb.xmin(), bb.ymax() - bb.ymin(), bb.zmax() - bb.zmin());
+  std::vector<std::pair<VI, Point>> moved;
+  for (VI v : mesh.vertices()) {
+    if (!mesh.is_border(v)) continue;
+    // The border halfedge (no face) into v runs u -> v; its face runs v -> u, and the one out
+    // of v (v -> w) has its face running w -> v: the tangent in face orientation is u - w.
+    Vec3 dir;
+    for (HI h : mesh.halfedges_around_target(mesh.halfedge(v)))
+      if (mesh.is_border(h)) {
+        dir = vec(mesh.point(mesh.source(h))) - vec(mesh.point(mesh.target(mesh.next(h))));
+        break;
+      }
+    moved.emplace_back(v, border_detail::closest_along(tree, border, mesh.point(v), dir, scale, scale));
+  }
+  for (const auto& [v, q] : moved) mesh.point(v) = q;
+}
+
+// CGAL's relaxation of constrained vertices (relax_constraints) moves them to the mean of their
+// neighbours along the remeshed polyline, off the input's curve and inward where it bends: the
+// 44-unit crease ring on top of teapot_unclean's lip (radius 7) came out at radius 5.9, on top
+// of the lid, and the faces between it and the body spanned the gap (the later steps slide
+// crease vertices along the nearest crease segment, which was then the lid's). Each crease
+// vertex (not on a border: snap_border_to_input has those; not pinned) goes to the nearest
+// point of the input's crease edges of its own component (ComponentTrees).
+void snap_creases_to_input(SM& mesh, const SM& src, const ComponentTrees& parts) {
+  const auto mc = mesh.property_map<EI, bool>(kCreaseProperty);
+  const auto sc = src.property_map<EI, bool>(kCreaseProperty);
+  if (!mc.second || !sc.second) return;
+  const auto src_comp = src.property_map<VI, int>(kComponentProperty);
+  std::vector<std::vector<Segment>> segs(1);
+  for (EI e : src.edges()) {
+    if (!sc.first[e] || src.is_border(e)) continue;
+    const HI h = src.halfedge(e);
+    const int c = parts.trees.empty() || !src_comp.second ? 0 : src_comp.first[src.source(h)];
+    if (c < 0) continue;
+    if (static_cast<std::size_t>(c) >= segs.size()) segs.resize(static_cast<std::size_t>(c) + 1);
+    segs[static_cast<std::size_t>(c)].emplace_back(src.point(src.source(h)), src.point(src.target(h)));
+  }
+  std::vector<std::unique_ptr<SegmentTree>> trees(segs.size());
+  for (std::size_t c = 0; c < segs.size(); ++c)
+    if (!segs[c].empty()) {
+      trees[c] = std::make_unique<SegmentTree>(segs[c].cbegin(), segs[c].cend());
+      trees[c]->accelerate_distance_queries();
+    }
+  const auto pins = mesh.property_map<VI, bool>(kPinProperty);
+  std::vector<std::pair<VI, Point>> moved;
+  for (VI v : mesh.vertices()) {
+    if (mesh.is_isolated(v) || mesh.is_border(v) || (pins.second && pins.first[v])) continue;
+    bool on_crease = false;
+    for (HI h : mesh.halfedges_around_target(mesh.halfedge(v))) on_crease = on_crease || mc.first[mesh.edge(h)];
+    if (!on_crease) continue;
+    const int c = std::max(0, parts.component(mesh, v));
+    if (static_cast<std::size_t>(c) >= trees.size() || !trees[static_cast<std::size_t>(c)]) continue;
+    moved.emplace_back(v, trees[static_cast<std::size_t>(c)]->closest_point(mesh.point(v)));
+  }
+  for (const auto& [v, q] : moved) mesh.point(v) = q;
 }
 
 // Pins `vertices` of `sm` where they are: kPinProperty (the remesher keeps them, like a corner)
@@ -1187,10 +1320,12 @@ TriMesh remesh_to_base(const TriMesh& input, const RemeshOptions& opts, RemeshRe
   pin_short_loops(src, src_crease, L0);
   FaceTree src_tree(faces(src).first, faces(src).second, src);
   src_tree.accelerate_distance_queries();
+  const ComponentTrees parts(src);
 
   auto t_step = std::chrono::steady_clock::now();
-  SM mesh = cgal_remesh(src, src_tree, opts, kCgalLengthFactor * L0, rep);
+  SM mesh = cgal_remesh(src, src_tree, parts, opts, kCgalLengthFactor * L0, rep);
   snap_border_to_input(mesh, src);
+  snap_creases_to_input(mesh, src, parts);
   record("cgal", mesh, seconds_since(t_step));
 
   if (opts.valence_improvement) {
