@@ -74,6 +74,12 @@ constexpr double kCgalLengthFactor = 1.075;
 // Boundary loops and closed crease loops shorter than this many target edge lengths keep some
 // of their vertices (pin_short_loops).
 constexpr double kShortLoopLengths = 8;
+// ... at least this many of them (all of a loop with fewer vertices). Three made the base's
+// end of a tube a triangle: teapot_unclean's spout mouth (4.9 units round, 3.2 L at 776 base
+// faces) had finest faces spanning the mouth, 1.32 % of the diagonal off the input at 50k
+// finest faces, K = 4; with four, 0.53 % (and 192 -> 32 flipped faces). The other shared meshes
+// have no such loop (the same bases).
+constexpr std::size_t kShortLoopMinPins = 4;
 
 double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -1186,7 +1192,8 @@ void pin_vertices(SM& sm, const std::vector<VI>& vertices) {
 // collapses and its relaxation along the loop's chords slid the three vertices of a 3-vertex
 // hole in the bunny together (0.0004-degree base faces, 0.002 degrees at the finest level;
 // issue 19, item 4), and two vertices of teapot_unclean's 4 L knob crease to 0.006 apart. Such a
-// loop keeps max(3, perimeter / L) of its vertices, evenly spaced by arc length, exactly where
+// loop keeps max(kShortLoopMinPins = 4, perimeter / L) of its vertices (all of a shorter
+// loop), evenly spaced by arc length, exactly where
 // they are (pinned like RemeshOptions::keep_vertices); its other vertices may still be
 // collapsed into them.
 void pin_short_loops(SM& sm, const CreaseMap& crease, double L) {
@@ -1203,7 +1210,7 @@ void pin_short_loops(SM& sm, const CreaseMap& crease, double L) {
       perimeter += std::sqrt(CGAL::squared_distance(sm.point(loop[i]), sm.point(loop[(i + 1) % n])));
     }
     if (!(perimeter < max_perimeter)) return;
-    const std::size_t keep = std::min(n, std::max<std::size_t>(3, static_cast<std::size_t>(std::lround(perimeter / L))));
+    const std::size_t keep = std::min(n, std::max<std::size_t>(kShortLoopMinPins, static_cast<std::size_t>(std::lround(perimeter / L))));
     if (keep == n) {
       pins.insert(pins.end(), loop.begin(), loop.end());
       return;
