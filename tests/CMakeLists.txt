@@ -33,6 +33,7 @@ surftex_test(test_mesh_io test_mesh_io.cpp)
 target_link_libraries(test_mesh_io PRIVATE assimp::assimp)
 target_link_libraries(test_export PRIVATE assimp::assimp)  # an independent reader of the files written
 surftex_test(test_synth test_synth.cpp)
+surftex_test(test_optimise test_optimise.cpp)
 surftex_test(test_cli test_cli.cpp)
 target_link_libraries(test_cli PRIVATE nlohmann_json::nlohmann_json assimp::assimp)
 add_dependencies(test_cli surftex_cli)

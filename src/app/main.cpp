@@ -128,6 +128,8 @@ int main(int argc, char** argv) {
   synth->add_option("--coherence", job.synthesis.coherence,
                     "coherence bias kappa: prefer the neighbours' coherent candidates (keeps elements whole; 0: off)")
       ->capture_default_str();
+  synth->add_option("--optimise", job.synthesis.optimise,
+                    "texture optimisation (Kwatra et al. 2005): E/M iterations after the passes, one per level or one for all (0: off)");
   synth->add_option("--coherence-slope", job.synthesis.coherence_slope,
                     "kappa at level k is kappa 2^(slope (k - K + 1)): 1 halves it per coarser level, 0 keeps it, -1 doubles it")
       ->capture_default_str();

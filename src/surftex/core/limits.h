@@ -23,6 +23,7 @@ inline constexpr int kMaxPlane = 16384;                    ///< --plane N (pixel
 inline constexpr int kMaxPasses = 16;                      ///< --passes
 inline constexpr double kMaxPenaltyBase = 1e6;             ///< --penalty
 inline constexpr double kMaxCoherence = 100;               ///< --coherence
+inline constexpr int kMaxOptimise = 16;                    ///< --optimise (iterations per level)
 
 inline void check_levels(int levels, const char* flag = "--levels") {
   if (levels < 1 || levels > kMaxLevels)

@@ -23,6 +23,7 @@ std::string to_json(const SynthStats& s) {
   j["penalty_base"] = s.penalty_base;
   j["passes"] = s.passes;
   if (s.coherence > 0) j["coherence"] = s.coherence, j["coherence_slope"] = s.coherence_slope;
+  if (!s.optimise.empty()) j["optimise"] = s.optimise;
   j["sample"] = {{"path", s.sample.path}, {"width", s.sample.width}, {"height", s.sample.height}, {"used_px", s.sample.used_px}};
   if (s.mesh) j["mesh"] = *s.mesh; else j["plane"] = s.plane;
   if (s.finest) j["finest"] = nlohmann::ordered_json::parse(surface_fit_json(*s.finest));
@@ -80,6 +81,7 @@ SynthStats parse_synth_stats(const std::string& text) {
     get("passes", s.passes);
     get("coherence", s.coherence);
     get("coherence_slope", s.coherence_slope);
+    get("optimise", s.optimise);
     if (j.contains("sample") && j["sample"].is_object()) {
       const auto& a = j["sample"];
       s.sample = {a.value("path", std::string()), a.value("width", 0), a.value("height", 0), a.value("used_px", 0)};

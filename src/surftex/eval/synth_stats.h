@@ -34,6 +34,7 @@ struct SynthStats {
   int passes = 0;
   double coherence = 0;  ///< the coherence bias kappa (written when > 0)
   double coherence_slope = 1;  ///< its slope over the levels (written with it)
+  std::vector<int> optimise;  ///< texture optimisation iterations per level (written when set)
   struct Sample {
     std::string path;
     int width = 0, height = 0, used_px = 0;

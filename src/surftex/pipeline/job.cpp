@@ -344,6 +344,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   st.passes = job.synthesis.passes;
   st.coherence = job.synthesis.coherence;
   st.coherence_slope = job.synthesis.coherence_slope;
+  st.optimise = job.synthesis.optimise;
   st.sample = {job.sample, raw.width, raw.height, sample.width};
   st.mesh = job.mesh;
   st.plane = job.plane.value_or(0);

@@ -14,6 +14,7 @@ list(APPEND SURFTEX_SOURCES
   src/surftex/synth/search_exact_scan_avx512.cpp
   src/surftex/synth/search_approx.cpp
   src/surftex/synth/coherence.cpp
+  src/surftex/synth/optimise.cpp
   src/surftex/synth/direction_field.cpp
   src/surftex/synth/oriented_search.cpp
 )

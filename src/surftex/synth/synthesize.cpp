@@ -10,6 +10,7 @@
 #include "surftex/core/limits.h"
 #include "surftex/synth/coherence.h"
 #include "surftex/synth/matching_pass.h"
+#include "surftex/synth/optimise.h"
 
 namespace surftex {
 
@@ -276,6 +277,12 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
                    (appearance && !(prepared->appearance[0]->options() == opt.appearance))))
     throw InvalidArgument("the prepared searches belong to another sample, search kind or method");
   if (opt.passes < 1) throw InvalidArgument("passes must be at least 1");
+  if (opt.optimise.size() > 1 && opt.optimise.size() != static_cast<std::size_t>(K))
+    throw InvalidArgument("--optimise takes one value or one per level (" + std::to_string(K) + "), not " +
+                          std::to_string(opt.optimise.size()));
+  for (int n : opt.optimise)
+    if (n < 0 || n > kMaxOptimise)
+      throw InvalidArgument("--optimise must be in [0, " + std::to_string(kMaxOptimise) + "] (iterations per level; 0: off)");
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
     throw InvalidArgument("--coherence must be in [0, " + std::to_string(static_cast<int>(kMaxCoherence)) + "] (0: off)");
@@ -438,6 +445,22 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       if (opt.keep_choices) {
         rec.counts = usage.counts();
         rec.candidates = C.size();
+      }
+      const int optimise_here = opt.optimise.empty() ? 0 : opt.optimise[opt.optimise.size() == 1 ? 0 : k];
+      if (optimise_here > 0 && pi + 1 == np) {
+        // Texture optimisation after the level's last pass (optimise.h, Kwatra et al. 2005).
+        LevelOptimisation lo;
+        lo.iterations = optimise_here;
+        lo.N = &N;
+        lo.C = &C;
+        lo.value = [&](std::int64_t c) -> const RGB& { return ex.value(k, C.refs[static_cast<std::size_t>(c)]); };
+        lo.pass = &mp;
+        lo.penalty = &table;
+        lo.finish_with_copies = k + 1 == K;  // the texture itself: sample values
+        OptimisationStats os;
+        optimise_level(lo, *search, G, rng, &os);
+        rec.searches += os.searches;
+        if (opt.keep_choices) rec.counts = os.counts;
       }
     }
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

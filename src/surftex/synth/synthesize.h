@@ -59,6 +59,11 @@ struct SynthesisOptions {
   Method method = Method::kPaper;
   /// Matching passes per level (the paper: one). Wei & Levoy's two passes are its own.
   int passes = 1;
+  /// Texture optimisation (optimise.h; Kwatra et al. 2005): E/M iterations per level after
+  /// its matching passes (every face's neighbourhood matched, then every face the robustly
+  /// weighted mean of what the matches covering it propose; the finest level keeps its last
+  /// matches' sample values). One value for every level or one per level; empty or 0: off.
+  std::vector<int> optimise;
   /// The count penalty multiplies the Euclidean distance by base^(c[j] - c_min); 1 turns it off.
   double penalty_base = 2.0;
   std::uint64_t seed = 0;
