@@ -197,6 +197,9 @@ TEST(Optimise, BadCountsAreRefused) {
     opt.optimise = bad;
     EXPECT_THROW(run(ex, plane, opt), InvalidArgument);
   }
+  opt.optimise = {1};
+  opt.direction.kind = DirectionKind::kAngle;  // not with oriented synthesis
+  EXPECT_THROW(run(ex, plane, opt), InvalidArgument);
 }
 
 // The E-step is a speculative matching pass against a fixed state, the M-step a serial sum in

@@ -296,6 +296,10 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
         appearance)
       throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(opt.method) + ")");
     if (!(opt.orientation_slack_deg >= 0)) throw InvalidArgument("the orientation slack must be >= 0 degrees");
+    // (the oriented candidates hold no features of their own: a match's proposals are in its
+    // subset's shifted frame, which optimise.h does not map back)
+    if (std::any_of(opt.optimise.begin(), opt.optimise.end(), [](int n) { return n > 0; }))
+      throw InvalidArgument("--optimise does not work with --direction yet: leave one of them out");
     field = compute_direction_field(target, opt.direction);
   }
   if (opt.method == Method::kTriplanar) return triplanar(ex, target, ops, opt);
