@@ -92,7 +92,7 @@ struct LevelOptimisation {
   /// After the last E-step, keep the values its matches' commits wrote (each face its match's
   /// sample value) instead of the M-step's means. The finest level does: its values are the
   /// texture, and means of several proposals are smoother than the sample (measured on gravel,
-  /// appk72x2, seed 3, `--optimise 2`: W1 8.1 with the means, 6.3 with the copies, against
+  /// appk72x2, seed 3, `--optimise 2`: W1 7.8 with the means, 6.3 with the copies, against
   /// 5.1 without optimisation), while the coarse levels' means only steer the matching.
   bool finish_with_copies = false;
 };
