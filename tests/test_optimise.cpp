@@ -215,7 +215,7 @@ TEST(Optimise, SameOutputOnOneAndTwoThreads) {
     if (fancy) {
       opt.method = Method::kAppearance;
       opt.coherence = 1;
-      opt.passes = 2;
+      opt.passes = {2};
     }
     const SynthesisResult one = run(ex, plane, opt, 1), two = run(ex, plane, opt, 2);
     EXPECT_EQ(one.G, two.G) << (fancy ? "appearance" : "paper");

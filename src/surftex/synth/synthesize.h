@@ -57,8 +57,10 @@ using ProgressCallback = std::function<void(const ProgressEvent&)>;
 
 struct SynthesisOptions {
   Method method = Method::kPaper;
-  /// Matching passes per level (the paper: one). Wei & Levoy's two passes are its own.
-  int passes = 1;
+  /// Matching passes: one value for every level, or one per level (the paper: one). Extra
+  /// passes buy structure at the coarse levels, where the elements are placed, and cost most
+  /// at the finest, which holds 3/4 of the faces. Wei & Levoy's two passes are its own.
+  std::vector<int> passes = {1};
   /// Texture optimisation (optimise.h; Kwatra et al. 2005): E/M iterations per level after
   /// its matching passes (every face's neighbourhood matched, then every face the robustly
   /// weighted mean of what the matches covering it propose; the finest level keeps its last
