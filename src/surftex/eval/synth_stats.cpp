@@ -24,6 +24,7 @@ std::string to_json(const SynthStats& s) {
   // One number where every level has the same passes (the file's old form), else one per level.
   if (s.passes.size() == 1) j["passes"] = s.passes[0]; else j["passes"] = s.passes;
   if (s.coherence > 0) j["coherence"] = s.coherence, j["coherence_slope"] = s.coherence_slope;
+  if (!s.optimise.empty()) j["optimise"] = s.optimise;
   j["sample"] = {{"path", s.sample.path}, {"width", s.sample.width}, {"height", s.sample.height}, {"used_px", s.sample.used_px}};
   if (s.mesh) j["mesh"] = *s.mesh; else j["plane"] = s.plane;
   if (s.finest) j["finest"] = nlohmann::ordered_json::parse(surface_fit_json(*s.finest));
@@ -82,6 +83,7 @@ SynthStats parse_synth_stats(const std::string& text) {
     else get("passes", s.passes);
     get("coherence", s.coherence);
     get("coherence_slope", s.coherence_slope);
+    get("optimise", s.optimise);
     if (j.contains("sample") && j["sample"].is_object()) {
       const auto& a = j["sample"];
       s.sample = {a.value("path", std::string()), a.value("width", 0), a.value("height", 0), a.value("used_px", 0)};
