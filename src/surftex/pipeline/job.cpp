@@ -81,15 +81,9 @@ void validate(const SynthJob& job) {
   if (job.scale && !(*job.scale > 0 && std::isfinite(*job.scale)))
     throw InvalidArgument("--scale must be a positive length in mesh units");
   check_levels(job.levels);
-  const std::vector<int>& passes = job.synthesis.passes;
-  if (passes.size() != 1 && passes.size() != static_cast<std::size_t>(job.levels))
-    throw InvalidArgument("--passes: give one per level (" + std::to_string(job.levels) + ") or one for all");
-  for (int p : passes) check_range(p, 1, kMaxPasses, "--passes must be between 1 and " + std::to_string(kMaxPasses));
+  check_level_values(job.synthesis.passes, job.levels, 1, kMaxPasses, "--passes", false);
   const std::vector<int>& optimise = job.synthesis.optimise;
-  if (optimise.size() > 1 && optimise.size() != static_cast<std::size_t>(job.levels))
-    throw InvalidArgument("--optimise: give one per level (" + std::to_string(job.levels) + ") or one for all");
-  for (int n : optimise)
-    check_range(n, 0, kMaxOptimise, "--optimise must be between 0 and " + std::to_string(kMaxOptimise) + " (0: off)");
+  check_level_values(optimise, job.levels, 0, kMaxOptimise, "--optimise", true);
   if (job.synthesis.direction.enabled() && std::any_of(optimise.begin(), optimise.end(), [](int n) { return n > 0; }))
     throw InvalidArgument("--optimise does not work with --direction yet: leave one of them out");
   check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,

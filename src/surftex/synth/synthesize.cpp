@@ -263,6 +263,21 @@ std::vector<double> direction_grid_angles(const DirectionSpec& spec) {
   return {0.0, 15.0, 30.0, 45.0};
 }
 
+int level_value(const std::vector<int>& values, int k, int fallback) {
+  if (values.empty()) return fallback;
+  return values[values.size() == 1 ? 0 : static_cast<std::size_t>(k)];
+}
+
+void check_level_values(const std::vector<int>& values, int levels, int lo, int hi, const std::string& flag,
+                        bool may_be_empty) {
+  if (!(values.size() == 1 || values.size() == static_cast<std::size_t>(levels) || (values.empty() && may_be_empty)))
+    throw InvalidArgument(flag + ": give one per level (" + std::to_string(levels) + ") or one for all");
+  for (int v : values)
+    if (v < lo || v > hi)
+      throw InvalidArgument(flag + " must be between " + std::to_string(lo) + " and " + std::to_string(hi) +
+                            (lo == 0 ? " (0: off)" : ""));
+}
+
 SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, const PyramidOps& ops,
                            const SynthesisOptions& opt, const PreparedSearches* prepared) {
   const int K = target.num_levels();
@@ -276,16 +291,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
                    prepared->appearance.size() != (appearance ? static_cast<std::size_t>(K) : 0u) ||
                    (appearance && !(prepared->appearance[0]->options() == opt.appearance))))
     throw InvalidArgument("the prepared searches belong to another sample, search kind or method");
-  if (opt.passes.size() != 1 && opt.passes.size() != static_cast<std::size_t>(K))
-    throw InvalidArgument("passes: give one per level (" + std::to_string(K) + ") or one for all");
-  for (int p : opt.passes)
-    if (p < 1) throw InvalidArgument("passes must be at least 1");
-  if (opt.optimise.size() > 1 && opt.optimise.size() != static_cast<std::size_t>(K))
-    throw InvalidArgument("--optimise takes one value or one per level (" + std::to_string(K) + "), not " +
-                          std::to_string(opt.optimise.size()));
-  for (int n : opt.optimise)
-    if (n < 0 || n > kMaxOptimise)
-      throw InvalidArgument("--optimise must be in [0, " + std::to_string(kMaxOptimise) + "] (iterations per level; 0: off)");
+  check_level_values(opt.passes, K, 1, kMaxPasses, "--passes", false);
+  check_level_values(opt.optimise, K, 0, kMaxOptimise, "--optimise", true);
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
   if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
     throw InvalidArgument("--coherence must be in [0, " + std::to_string(static_cast<int>(kMaxCoherence)) + "] (0: off)");
@@ -334,7 +341,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       random_init(ex, k, rng, G, src, nf);
     }
     const bool copy_l = laplacian && k + 1 < K;
-    const int passes_k = opt.passes.size() == 1 ? opt.passes[0] : opt.passes[k];
+    const int passes_k = level_value(opt.passes, k, 1);
     const int passes_here = (opt.method == Method::kWeiLevoy && k > 0) ? 2 : passes_k;
     if (opt.progress) opt.progress({k, K, 0, static_cast<std::int64_t>(nf) * passes_here, 0, passes_here});
     if (copy_l) {
@@ -454,7 +461,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
         rec.counts = usage.counts();
         rec.candidates = C.size();
       }
-      const int optimise_here = opt.optimise.empty() ? 0 : opt.optimise[opt.optimise.size() == 1 ? 0 : k];
+      const int optimise_here = level_value(opt.optimise, k, 0);
       if (optimise_here > 0 && pi + 1 == np) {
         // Texture optimisation after the level's last pass (optimise.h, Kwatra et al. 2005).
         LevelOptimisation lo;

@@ -109,6 +109,15 @@ struct SynthesisOptions {
 /// of the circle), or for a plane's fixed angle the one grid that offers it exactly.
 std::vector<double> direction_grid_angles(const DirectionSpec& spec);
 
+/// A per-level option (`SynthesisOptions::passes`, `optimise`): one value for every level or
+/// one per level. Its value at level k; `fallback` where the list is empty.
+int level_value(const std::vector<int>& values, int k, int fallback);
+/// Refuses (InvalidArgument) a per-level list whose length is neither 1 nor `levels` (0 only
+/// where `may_be_empty`) or with a value outside [lo, hi]. The messages name `flag`, e.g.
+/// "--passes: give one per level (4) or one for all", "--passes must be between 1 and 16".
+void check_level_values(const std::vector<int>& values, int levels, int lo, int hi, const std::string& flag,
+                        bool may_be_empty);
+
 struct LevelRecord {
   std::vector<std::int64_t> choice;   ///< chosen candidate per synthesis face (last pass)
   std::vector<std::uint32_t> counts;  ///< times each candidate was chosen (last pass)
