@@ -44,6 +44,19 @@ const Exemplar& periodic_exemplar() {
 // The mean over the faces of level k of the raw squared distance of each face's neighbourhood
 // to its nearest sample neighbourhood (no penalty, best rotation): the texture energy with
 // r = 2 that the E-step measures.
+// Level 2 of a 24-pixel plane (K = 3), its neighbourhoods for `ex`, and its first face whose
+// neighbourhood is complete.
+struct PlaneLevel {
+  static constexpr int k = 2;
+  FaceHierarchy plane = plane_target(24, 3);
+  Neighbourhoods N;
+  Index f = 0;
+  explicit PlaneLevel(const Exemplar& ex)
+      : N(build_neighbourhoods(plane.level(k).conn, plane.level(k).num_faces(), ex.neighbourhood_sizes()[k])) {
+    while (!N.complete(f)) ++f;
+  }
+};
+
 double neighbourhood_error(const Exemplar& ex, const FaceHierarchy& target, const FaceSignal& G, int k) {
   const HierarchyLevel& level = target.level(k);
   const Neighbourhoods N = build_neighbourhoods(level.conn, level.num_faces(), ex.neighbourhood_sizes()[k]);
@@ -94,12 +107,11 @@ TEST(Optimise, KwatraWeightIsTheRobustNormsAndFinite) {
 // every other face alone, and the match's distance to the written values is then zero.
 TEST(Optimise, MStepOfOneMatchReproducesIt) {
   const Exemplar& ex = periodic_exemplar();
-  const FaceHierarchy plane = plane_target(24, 3);
-  const int k = 2;
-  const HierarchyLevel& level = plane.level(k);
-  const Neighbourhoods N = build_neighbourhoods(level.conn, level.num_faces(), ex.neighbourhood_sizes()[k]);
-  Index f = 0;
-  while (!N.complete(f)) ++f;
+  const PlaneLevel L(ex);
+  const int k = L.k;
+  const HierarchyLevel& level = L.plane.level(k);
+  const Neighbourhoods& N = L.N;
+  const Index f = L.f;
   const CandidateSet& C = ex.candidates(k);
   const std::size_t c = C.size() / 3;
   const RGB centre = ex.value(k, C.refs[c]);
@@ -130,12 +142,11 @@ TEST(Optimise, MStepOfOneMatchReproducesIt) {
 // Two matches covering a face: its value is their weighted mean.
 TEST(Optimise, MStepIsTheWeightedMean) {
   const Exemplar& ex = periodic_exemplar();
-  const FaceHierarchy plane = plane_target(24, 3);
-  const int k = 2;
-  const HierarchyLevel& level = plane.level(k);
-  const Neighbourhoods N = build_neighbourhoods(level.conn, level.num_faces(), ex.neighbourhood_sizes()[k]);
-  Index f = 0;
-  while (!N.complete(f)) ++f;
+  const PlaneLevel L(ex);
+  const int k = L.k;
+  const HierarchyLevel& level = L.plane.level(k);
+  const Neighbourhoods& N = L.N;
+  const Index f = L.f;
   const Index g = N.of(f)[0];  // covered by f's match at position 0 (rotation 0) and by g's own
   const CandidateSet& C = ex.candidates(k);
   const std::size_t a = 5, b = C.size() - 7;

@@ -223,24 +223,19 @@ TEST(Synthesis, PreparedSearchesGiveTheSameOutput) {
 TEST(Synthesis, PassesPerLevel) {
   int K = 3;  // (sample_of may lower it)
   const Image s = sample_of("burlwood.png", K);
-  ExemplarOptions eo;
-  eo.levels = K;
-  const Exemplar ex(s, eo);
-  const FaceHierarchy plane = plane_target(24, K);
-  const PyramidOps ops(plane);
   SynthesisOptions two;
   two.seed = 5;
   two.passes = {2};
   SynthesisOptions mixed = two;
   mixed.passes = {2, 2, 1};
-  const SynthesisResult a = synthesize(ex, plane, ops, two);
-  const SynthesisResult b = synthesize(ex, plane, ops, mixed);
+  const auto ra = run_plane(s, K, 24, two), rb = run_plane(s, K, 24, mixed);
+  const SynthesisResult &a = ra->result, &b = rb->result;
   for (int k = 0; k + 1 < K; ++k) {
     EXPECT_EQ(a.levels[k].choice, b.levels[k].choice) << "level " << k;
     EXPECT_EQ(a.G[k], b.G[k]) << "level " << k;
     EXPECT_EQ(a.levels[k].searches, b.levels[k].searches) << "level " << k;
   }
-  const std::int64_t nf = plane.level(K - 1).num_faces();
+  const std::int64_t nf = ra->plane.level(K - 1).num_faces();
   EXPECT_GE(b.levels[K - 1].searches, nf);
   EXPECT_LT(b.levels[K - 1].searches, a.levels[K - 1].searches);
   EXPECT_GE(a.levels[K - 1].searches, 2 * nf);
@@ -248,7 +243,7 @@ TEST(Synthesis, PassesPerLevel) {
   for (const std::vector<int>& bad : {std::vector<int>{1, 1}, std::vector<int>{0}, std::vector<int>{1, 0, 1}}) {
     SynthesisOptions o;
     o.passes = bad;
-    EXPECT_THROW(synthesize(ex, plane, ops, o), InvalidArgument);
+    EXPECT_THROW(run_plane(s, K, 24, o), InvalidArgument);
   }
 }
 
