@@ -22,6 +22,7 @@
 #include <CGAL/AABB_traits.h>
 #include <CGAL/AABB_tree.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/connected_components.h>
 #include <CGAL/Polygon_mesh_processing/detect_features.h>
 #include <CGAL/Polygon_mesh_processing/remesh.h>
 #include <CGAL/Surface_mesh.h>
@@ -273,21 +274,17 @@ struct ComponentTrees {
   std::vector<std::unique_ptr<FaceTree>> trees;  // one per component of src (none for one component)
   std::vector<std::vector<FI>> faces;            // the faces of each tree
   ComponentTrees(SM& src) {
+    // (CGAL's edge-connected face components; a Surface_mesh vertex's faces are one fan, so a
+    // vertex takes the component of any of its faces)
+    auto fcomp = src.add_property_map<FI, std::size_t>("f:surftex_component", 0).first;
+    const int n = static_cast<int>(PMP::connected_components(src, fcomp));
     auto comp = src.add_property_map<VI, int>(kComponentProperty, -1).first;
-    int n = 0;
-    std::vector<VI> stack;
-    for (VI s : src.vertices()) {
-      if (comp[s] >= 0 || src.is_isolated(s)) continue;
-      comp[s] = n;
-      stack.assign(1, s);
-      while (!stack.empty()) {
-        const VI v = stack.back();
-        stack.pop_back();
-        for (VI u : src.vertices_around_target(src.halfedge(v)))
-          if (comp[u] < 0) comp[u] = n, stack.push_back(u);
+    for (VI v : src.vertices())
+      if (!src.is_isolated(v)) {
+        const HI h = src.is_border(src.halfedge(v)) ? src.opposite(src.halfedge(v)) : src.halfedge(v);
+        comp[v] = static_cast<int>(fcomp[src.face(h)]);
       }
-      ++n;
-    }
+    src.remove_property_map(fcomp);
     if (n <= 1) return;
     faces.resize(static_cast<std::size_t>(n));
     for (FI f : src.faces()) faces[static_cast<std::size_t>(comp[src.target(src.halfedge(f))])].push_back(f);
