@@ -4,7 +4,7 @@
 # plane, K = LEVELS, seed SEED, once per configuration of CONFIGS (";"-separated lists of synth
 # flags, each named by its first word after "name="), measured with `surftex eval` on the PNG:
 # the element-size error, the spectrum error and W1 against the sample's pixels
-# (docs/metrics.md), and synthesis seconds. RENDER (nearest, the default, or inverse) is the
+# (docs/metrics.md), and synthesis seconds. RENDER (inverse, the default, or nearest) is the
 # --render of the PNGs (docs/metrics.md, "The grid round trip"); RENDER=both measures each run
 # twice, its nearest PNG and its faces (PLY) rendered inverse by report_tool, in columns
 # NAME and NAME/inv. Writes $OUT (default BUILD/structure_quality.md).
@@ -18,7 +18,7 @@ SEED=${SEED:-3}
 LEVELS=${LEVELS:-4}
 PLANE=${PLANE:-160}
 SAMPLE=${SAMPLE:-128}
-RENDER=${RENDER:-nearest}
+RENDER=${RENDER:-inverse}
 TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
 CONFIGS=${CONFIGS:-"paper=--method paper;coherent=--coherence 1 --passes 2"}
 OUT=${OUT:-$BUILD/structure_quality.md}

@@ -118,12 +118,16 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
     again += searches - once;
   }
   EXPECT_GT(again, 0);
-  // --render inverse changes the PNG only: the same faces (PLY), other pixels.
-  const std::string c = d.file("c.png"), cply = d.file("c.ply");
-  o = run(common + " --render inverse --out " + quote(c) + " --out " + quote(cply), d);
+  // --render nearest (the default is inverse) changes the PNG only: the same faces (PLY),
+  // other pixels; --render inverse is the default's bytes.
+  const std::string c = d.file("c.png"), cply = d.file("c.ply"), i = d.file("i.png");
+  o = run(common + " --render nearest --out " + quote(c) + " --out " + quote(cply), d);
   ASSERT_EQ(o.code, 0) << o.err;
   EXPECT_EQ(test::read_file(ply), test::read_file(cply));
   EXPECT_NE(test::read_file(a), test::read_file(c));
+  o = run(common + " --render inverse --out " + quote(i), d);
+  ASSERT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(test::read_file(a), test::read_file(i));
 }
 
 TEST(Cli, MeshRunPlyHasSubdividedFacesWithColours) {

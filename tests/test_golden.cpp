@@ -30,6 +30,9 @@ struct Golden {
   SearchKind search;
   const char* out_ext;
   const char* hash;
+  /// false: the paper's method and the nearest render, pinned (--method paper stays byte for
+  /// byte, issue 21); true: whatever the job's defaults are (this hash moves when they do).
+  bool job_defaults = false;
 };
 
 void PrintTo(const Golden& g, std::ostream* os) { *os << g.name; }
@@ -45,6 +48,10 @@ std::string run_job(const Golden& g, const test::TempDir& d, int threads) {
   job.levels = g.levels;
   job.synthesis.seed = 11;
   job.synthesis.search = g.search;
+  if (!g.job_defaults) {
+    job.synthesis.method = Method::kPaper;
+    if (g.plane > 0) job.plane_render = PlaneRender::kNearest;
+  }
   const std::string out = d.file(std::string(g.name) + "_" + std::to_string(threads) + g.out_ext);
   job.outputs = {out};
   run_synth_job(job);
@@ -79,5 +86,6 @@ INSTANTIATE_TEST_SUITE_P(
         Golden{"plane_exact", "burlwood.png", nullptr, 48, 0, 3, SearchKind::kExact, ".png", "31cee87f7ce3f270"},
         Golden{"plane_approx", "marble_pink.png", nullptr, 64, 0, 3, SearchKind::kApprox, ".png", "0c0be342834f3a54"},
         Golden{"sphere", "granite.png", "sphere.obj", 0, 3000, 3, SearchKind::kExact, ".ply", "de60bfb05ce6e78c"},
-        Golden{"bunny", "walnut_burl.png", "bunny.obj", 0, 4000, 3, SearchKind::kExact, ".ply", "91aa5e4428e4ed36"}),
+        Golden{"bunny", "walnut_burl.png", "bunny.obj", 0, 4000, 3, SearchKind::kExact, ".ply", "91aa5e4428e4ed36"},
+        Golden{"plane_defaults", "bricks.png", nullptr, 48, 0, 3, SearchKind::kExact, ".png", "aa84caa282e56610", true}),
     [](const ::testing::TestParamInfo<Golden>& i) { return std::string(i.param.name); });

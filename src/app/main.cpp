@@ -140,10 +140,10 @@ int main(int argc, char** argv) {
                     "--method appearance: weight of the appearance part against the colours")->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
   synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12, 36 or 72: one, two or three rings)");
-  std::string render = "nearest";
-  synth->add_option("--render", render,
-                    "--plane PNG: nearest (each pixel the face under it) or inverse (the image whose grid resampling is the faces)")
-      ->capture_default_str();
+  std::string render;
+  auto* o_render = synth->add_option("--render", render,
+                                     "--plane PNG: inverse (the default: the image whose grid resampling is the faces) "
+                                     "or nearest (each pixel the face under it; blurs the finest detail)");
   std::string direction;
   int symmetry = 1;
   auto* o_symmetry = synth->add_option("--symmetry", symmetry, "with --direction: the sample's rotational symmetry, 1, 2, 4 or 6");
@@ -235,7 +235,7 @@ int main(int argc, char** argv) {
       job.neighbourhood_sizes = nsizes;
       job.synthesis.method = surftex::parse_method(method);
       job.synthesis.search = surftex::parse_search_kind(search);
-      job.plane_render = surftex::parse_plane_render(render);
+      if (o_render->count()) job.plane_render = surftex::parse_plane_render(render);
       // (curvature's principal directions have no sign: a 2-direction field unless told otherwise)
       if (!direction.empty())
         job.synthesis.direction =

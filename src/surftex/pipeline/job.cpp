@@ -74,7 +74,7 @@ void validate(const SynthJob& job) {
       throw InvalidArgument("--plane " + std::to_string(*job.plane) + " is too large (at most " + std::to_string(kMaxPlane) + ")");
     if (job.faces || job.scale) throw InvalidArgument("--faces and --scale apply to --mesh; --plane N sets the size itself");
   }
-  if (job.plane_render != PlaneRender::kNearest && !job.plane)
+  if (job.plane_render && !job.plane)
     throw InvalidArgument("--render applies to --plane N (a mesh's outputs are not rasterised from the grid)");
   if (job.faces && job.scale) throw InvalidArgument("give either --faces or --scale, not both");
   if (job.faces) check_faces(*job.faces);
@@ -333,7 +333,7 @@ SynthJobReport run_synth_job(const SynthJob& job) {
     } else if (job.mesh) {
       save_png(render_preview(target.finest().mesh, colours), out);  // (the view fits any unit)
     } else {
-      save_png(plane_image(target, R.G.back(), *job.plane, job.plane_render), out);
+      save_png(plane_image(target, R.G.back(), *job.plane, job.plane_render.value_or(PlaneRender::kInverse)), out);
     }
     rep.written.push_back(out);
   }

@@ -20,7 +20,10 @@ struct SynthJob {
   std::string sample;                 ///< PNG or JPEG
   std::optional<std::string> mesh;    ///< a surface ...
   std::optional<int> plane;           ///< ... or an N x N planar texture
-  PlaneRender plane_render = PlaneRender::kNearest;  ///< how the --plane PNG is rendered
+  /// How the --plane PNG is rendered; unset: PlaneRender::kInverse (the image whose grid
+  /// resampling is the faces: no blur of its own; docs/metrics.md "The grid round trip").
+  /// Set with --mesh: refused (a mesh's outputs are not rasterised from the grid).
+  std::optional<PlaneRender> plane_render;
   std::optional<std::int64_t> faces;  ///< faces at the finest level (none: see scale)
   std::optional<double> scale;        ///< the sample's width on the surface, mesh units
   int levels = 4;

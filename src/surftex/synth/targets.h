@@ -16,8 +16,8 @@ FaceHierarchy plane_target(int n, int levels);
 
 /// How a planar result's faces become pixels (docs/metrics.md, "The grid round trip").
 enum class PlaneRender {
-  kNearest,  ///< each pixel the face under its centre (rasterise_level); the default
-  kInverse,  ///< the image whose section-4.6 resampling is the faces (rasterise_level_inverse)
+  kNearest,  ///< each pixel the face under its centre (rasterise_level): blurs the top octave
+  kInverse,  ///< the image whose section-4.6 resampling is the faces (rasterise_level_inverse); the jobs' default
 };
 
 /// "nearest" or "inverse". \throw InvalidArgument anything else.
