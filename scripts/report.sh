@@ -21,10 +21,9 @@ SAMPLE_MAX=${SAMPLE_MAX:-128}
 QUERIES=${QUERIES:-8000}
 METHODS=${METHODS:-"paper greedy no-replacement random-init wei-levoy triplanar"}
 # Configurations beyond the methods: ";"-separated "LABEL=FLAGS", shown as LABEL: the paper's
-# method plus FLAGS, or FLAGS alone where they name a --method; e.g. the coherence bias and the
-# appearance space of docs/method.md ("Structure"; x2211: three rings and two passes at the two
-# coarsest levels, one pass at the finest two, the best measured on large elements and gravel).
-VARIANTS=${VARIANTS-"coherent=--coherence 1 --passes 2;appearance=--method appearance --coherence 1 --passes 2 2 1 1 --neighbourhood 72 72 36 36"}
+# method plus FLAGS, or FLAGS alone where they name a --method; e.g. the coherence bias of
+# docs/method.md ("Structure") and the default method, appearance with its defaults ("Defaults").
+VARIANTS=${VARIANTS-"coherent=--coherence 1 --passes 2;appearance=--method appearance"}
 TEXTURES=${TEXTURES:-$(cd "$DATA/textures" && ls *.png | sed 's/\.png$//')}
 MESHES=${MESHES:-"bunny mech_holes"}
 MESH_TEXTURES=${MESH_TEXTURES:-"burlwood walnut_burl"}

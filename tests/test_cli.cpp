@@ -104,7 +104,8 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
   for (const char* key : {"load", "remesh", "analysis", "synthesis", "write", "total"}) EXPECT_TRUE(j["seconds"].contains(key)) << key;
   EXPECT_EQ(j["levels"], 3);
   EXPECT_EQ(j["seed"], 5);
-  EXPECT_EQ(j["method"], "paper");
+  EXPECT_EQ(j["method"], "appearance");  // the default (docs/method.md "Defaults")
+  EXPECT_EQ(j["passes"], nlohmann::json::array({2, 2, 1}));
   const MeshData m = read_mesh_file(ply);
   EXPECT_EQ(m.mesh.num_faces(), j["faces_per_level"][2].get<int>());
   EXPECT_EQ(m.face_colours.size(), static_cast<std::size_t>(m.mesh.num_faces()));
@@ -112,7 +113,7 @@ TEST(Cli, PlaneRunWritesEveryOutputDeterministically) {
   ASSERT_EQ(j["searches_per_level"].size(), 3u);
   std::int64_t again = 0;
   for (int k = 0; k < 3; ++k) {
-    const std::int64_t once = j["faces_per_level"][k].get<std::int64_t>() * j["passes"].get<std::int64_t>();
+    const std::int64_t once = j["faces_per_level"][k].get<std::int64_t>() * j["passes"][k].get<std::int64_t>();
     const std::int64_t searches = j["searches_per_level"][k].get<std::int64_t>();
     EXPECT_GE(searches, once) << k;
     again += searches - once;
@@ -242,6 +243,9 @@ TEST(Cli, BadInputIsRefusedCleanly) {
   expect_refusal("synth --sample " + quote(kSample) + plane + " --method magic" + out, "magic");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --search psychic" + out, "psychic");
   expect_refusal("synth --sample " + quote(kSample) + plane + " --render blurry" + out, "blurry");
+  // The default method (appearance) gives way to the paper's with --direction; asked for, it is refused.
+  expect_refusal("synth --sample " + quote(kSample) + plane + " --method appearance --direction 30" + out, "--method paper");
+  EXPECT_EQ(run("synth --sample " + quote(kSample) + plane + " --direction 30 --quiet" + out, d).code, 0);
   expect_refusal("synth --sample " + quote(kSample) + " --mesh " + quote(test::data_file("meshes/sphere.obj")) +
                      " --faces 500 --levels 2 --render inverse" + out,
                  "--render applies to --plane");

@@ -87,5 +87,5 @@ INSTANTIATE_TEST_SUITE_P(
         Golden{"plane_approx", "marble_pink.png", nullptr, 64, 0, 3, SearchKind::kApprox, ".png", "0c0be342834f3a54"},
         Golden{"sphere", "granite.png", "sphere.obj", 0, 3000, 3, SearchKind::kExact, ".ply", "de60bfb05ce6e78c"},
         Golden{"bunny", "walnut_burl.png", "bunny.obj", 0, 4000, 3, SearchKind::kExact, ".ply", "91aa5e4428e4ed36"},
-        Golden{"plane_defaults", "bricks.png", nullptr, 48, 0, 3, SearchKind::kExact, ".png", "aa84caa282e56610", true}),
+        Golden{"plane_defaults", "bricks.png", nullptr, 48, 0, 3, SearchKind::kExact, ".png", "89de9d3e037a6bbf", true}),
     [](const ::testing::TestParamInfo<Golden>& i) { return std::string(i.param.name); });

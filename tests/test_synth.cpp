@@ -10,6 +10,7 @@
 
 #include "surftex/core/error.h"
 #include "surftex/eval/metrics.h"
+#include "surftex/eval/synth_stats.h"
 #include "surftex/exemplar/exemplar.h"
 #include "surftex/image/image.h"
 #include "surftex/pipeline/job.h"
@@ -245,6 +246,81 @@ TEST(Synthesis, PassesPerLevel) {
     o.passes = bad;
     EXPECT_THROW(run_plane(s, K, 24, o), InvalidArgument);
   }
+}
+
+// The methods' defaults (issue 21): the paper's values for the paper, the measured structure
+// setting for appearance; set options are kept.
+TEST(Synthesis, MethodDefaults) {
+  const MethodDefaults paper = method_defaults(Method::kPaper, 4, 16);
+  EXPECT_EQ(paper.passes, (std::vector<int>{1, 1, 1, 1}));
+  EXPECT_EQ(paper.neighbourhood, (std::vector<int>{12, 36, 36, 36}));
+  EXPECT_EQ(paper.neighbourhood, resolve_neighbourhood_sizes({}, 4));
+  EXPECT_EQ(paper.coherence, 0);
+  EXPECT_EQ(paper.coherence_slope, 1);
+  const MethodDefaults app = method_defaults(Method::kAppearance, 4, 16);
+  EXPECT_EQ(app.passes, (std::vector<int>{2, 2, 1, 1}));
+  EXPECT_EQ(app.neighbourhood, (std::vector<int>{72, 72, 36, 36}));
+  EXPECT_EQ(app.coherence, 0.25);
+  EXPECT_EQ(app.coherence_slope, 0);
+  // A sample grid too small for three rings at its coarsest level gets the paper's sizes.
+  EXPECT_EQ(method_defaults(Method::kAppearance, 4, kMinRowsForThreeRings - 1).neighbourhood, paper.neighbourhood);
+  EXPECT_EQ(method_defaults(Method::kAppearance, 1, 16).passes, std::vector<int>{2});
+  SynthesisOptions o;
+  o.method = Method::kAppearance;
+  o.coherence = 1.0;
+  const SynthesisOptions r = with_method_defaults(o, 3);
+  EXPECT_EQ(r.passes, (std::vector<int>{2, 2, 1}));
+  EXPECT_EQ(*r.coherence, 1.0);
+  EXPECT_EQ(*r.coherence_slope, 0);
+  const SynthesisOptions p = with_method_defaults(SynthesisOptions{}, 3);
+  EXPECT_EQ(*p.coherence, 0);
+  EXPECT_EQ(p.passes, std::vector<int>{1});
+  EXPECT_EQ(SynthJob{}.synthesis.method, Method::kAppearance);
+}
+
+// A job left at its defaults is the appearance method with those defaults spelt out: the same
+// bytes, and its stats say what it used. A sample too small for three rings still works.
+TEST(Synthesis, DefaultJobIsAppearanceWithItsDefaults) {
+  test::TempDir d;
+  auto run = [&](const std::string& name, const std::string& sample, auto&& set) {
+    SynthJob job;
+    job.sample = test::data_file("textures/" + sample);
+    job.plane = 32;
+    job.levels = 3;
+    job.synthesis.seed = 2;
+    set(job);
+    job.outputs = {d.file(name + ".png")};
+    job.stats = d.file(name + ".json");
+    run_synth_job(job);
+    return test::read_file(d.file(name + ".png"));
+  };
+  const std::string dflt = run("default", "bricks.png", [](SynthJob&) {});
+  const std::string spelt = run("spelt", "bricks.png", [](SynthJob& j) {
+    j.synthesis.method = Method::kAppearance;
+    j.synthesis.passes = {2, 2, 1};
+    j.synthesis.coherence = 0.25;
+    j.synthesis.coherence_slope = 0;
+    j.neighbourhood_sizes = {72, 72, 36};
+  });
+  const std::string paper = run("paper", "bricks.png", [](SynthJob& j) { j.synthesis.method = Method::kPaper; });
+  EXPECT_EQ(dflt, spelt);
+  EXPECT_NE(dflt, paper);
+  const SynthStats st = parse_synth_stats(test::read_file(d.file("default.json")));
+  EXPECT_EQ(st.method, "appearance");
+  EXPECT_EQ(st.passes, (std::vector<int>{2, 2, 1}));
+  EXPECT_EQ(st.coherence, 0.25);
+  EXPECT_EQ(st.coherence_slope, 0);
+  // 32 px with K = 4: 4 rows at level 0, too few for three rings; the paper's sizes are used.
+  const std::string small_png = d.file("small_sample.png");
+  save_png(resize_bilinear(load_image(test::data_file("textures/burlwood.png")), 32, 32), small_png);
+  SynthJob job;
+  job.sample = small_png;
+  job.plane = 24;
+  job.levels = 4;
+  job.outputs = {d.file("small.png")};
+  EXPECT_NO_THROW(run_synth_job(job));
+  job.neighbourhood_sizes = {72};
+  EXPECT_THROW(run_synth_job(job), InvalidArgument);
 }
 
 // The job builds the exemplar and its search structures on a second thread while it remeshes

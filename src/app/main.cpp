@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
 
   // surftex synth
   surftex::SynthJob job;
-  std::string mesh_path, method = "paper", search = "exact";
+  std::string mesh_path, method, search = "exact";
   std::vector<int> nsizes;
   bool quiet = false;
   CLI::App* synth = app.add_subcommand("synth", "synthesise a texture on a mesh or a plane");
@@ -118,22 +118,24 @@ int main(int argc, char** argv) {
   synth->add_option("--levels", job.levels, "pyramid levels K")->capture_default_str();
   synth->add_option("--seed", job.synthesis.seed, "random seed (same seed, same output)")->capture_default_str();
   synth->add_option("--method", method,
-                    "paper, greedy, no-replacement, random-init, wei-levoy, triplanar or appearance")
-      ->capture_default_str();
+                    "appearance (the default; paper with --direction), paper, greedy, no-replacement, random-init, "
+                    "wei-levoy or triplanar");
   synth->add_option("--search", search, "nearest-neighbour search: exact, brute (reference) or approx")->capture_default_str();
   synth->add_option("--approx-from", job.synthesis.coherent_from_level,
                     "--search approx: levels from this one on choose among coherent candidates only")
       ->capture_default_str();
-  synth->add_option("--passes", job.synthesis.passes, "matching passes, one per level or one for all")
-      ->capture_default_str();
-  synth->add_option("--coherence", job.synthesis.coherence,
-                    "coherence bias kappa: prefer the neighbours' coherent candidates (keeps elements whole; 0: off)")
-      ->capture_default_str();
+  synth->add_option("--passes", job.synthesis.passes,
+                    "matching passes, one per level or one for all (default: appearance 2 at the two coarsest "
+                    "levels and 1 above; the other methods 1)");
+  double coherence = 0, coherence_slope = 1;
+  auto* o_coherence = synth->add_option("--coherence", coherence,
+                                        "coherence bias kappa: prefer the neighbours' coherent candidates (keeps "
+                                        "elements whole; 0: off; default: appearance 0.25, the other methods 0)");
   synth->add_option("--optimise", job.synthesis.optimise,
                     "texture optimisation (Kwatra et al. 2005): E/M iterations after the passes, one per level or one for all (0: off)");
-  synth->add_option("--coherence-slope", job.synthesis.coherence_slope,
-                    "kappa at level k is kappa 2^(slope (k - K + 1)): 1 halves it per coarser level, 0 keeps it, -1 doubles it")
-      ->capture_default_str();
+  auto* o_slope = synth->add_option("--coherence-slope", coherence_slope,
+                                    "kappa at level k is kappa 2^(slope (k - K + 1)): 1 halves it per coarser level, 0 "
+                                    "keeps it, -1 doubles it (default: appearance 0, the other methods 1)");
   synth->add_option("--appearance-dims", job.synthesis.appearance.dims,
                     "--method appearance: appearance coordinates per face (3, 6, ..., 24)")->capture_default_str();
   synth->add_option("--appearance-weight", job.synthesis.appearance.weight,
@@ -233,7 +235,10 @@ int main(int argc, char** argv) {
       if (o_scale->count()) job.scale = scale;
       if (!stats.empty()) job.stats = stats;
       job.neighbourhood_sizes = nsizes;
-      job.synthesis.method = surftex::parse_method(method);
+      // The default method is appearance; --direction needs the paper's (or greedy, random-init).
+      job.synthesis.method = surftex::parse_method(method.empty() ? (direction.empty() ? "appearance" : "paper") : method);
+      if (o_coherence->count()) job.synthesis.coherence = coherence;
+      if (o_slope->count()) job.synthesis.coherence_slope = coherence_slope;
       job.synthesis.search = surftex::parse_search_kind(search);
       if (o_render->count()) job.plane_render = surftex::parse_plane_render(render);
       // (curvature's principal directions have no sign: a 2-direction field unless told otherwise)

@@ -81,7 +81,7 @@ void validate(const SynthJob& job) {
   if (job.scale && !(*job.scale > 0 && std::isfinite(*job.scale)))
     throw InvalidArgument("--scale must be a positive length in mesh units");
   check_levels(job.levels);
-  check_level_values(job.synthesis.passes, job.levels, 1, kMaxPasses, "--passes", false);
+  check_level_values(job.synthesis.passes, job.levels, 1, kMaxPasses, "--passes", true);
   const std::vector<int>& optimise = job.synthesis.optimise;
   check_level_values(optimise, job.levels, 0, kMaxOptimise, "--optimise", true);
   if (job.synthesis.direction.enabled() && std::any_of(optimise.begin(), optimise.end(), [](int n) { return n > 0; }))
@@ -89,7 +89,8 @@ void validate(const SynthJob& job) {
   check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,
               "--penalty must be a number in [1, 1e6] (1 turns the count penalty off)");
   check_levels(job.synthesis.coherent_from_level, "--approx-from");
-  check_range(job.synthesis.coherence, 0, kMaxCoherence, "--coherence must be in [0, 100] (0: off)");
+  if (job.synthesis.coherence)
+    check_range(*job.synthesis.coherence, 0, kMaxCoherence, "--coherence must be in [0, 100] (0: off)");
   if (job.outputs.empty()) throw InvalidArgument("no output given: pass --out FILE (.obj, .glb, .ply, .surface.glb or .png)");
   if (job.texture_size != 0) check_texture_size(job.texture_size);
   if (job.texture_jpeg != 0 && (job.texture_jpeg < 1 || job.texture_jpeg > 100))
@@ -124,8 +125,9 @@ void validate(const SynthJob& job) {
     if (d.vertex_count >= 0 && job.plane)
       throw InvalidArgument("--direction FILE.ply holds one vector per vertex of an input mesh: use it with --mesh");
     const Method m = job.synthesis.method;
-    if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement)
-      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) + ")");
+    if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement || m == Method::kAppearance)
+      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) +
+                            "): add --method paper");
   }
 }
 
@@ -178,7 +180,9 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   // then the regularisation). Its seconds are its own, spent alongside the remesh.
   ExemplarOptions eo;
   eo.levels = K;
-  eo.neighbourhood_sizes = job.neighbourhood_sizes;
+  eo.neighbourhood_sizes = job.neighbourhood_sizes.empty()
+                              ? method_defaults(job.synthesis.method, K, sample.width >> (K - 1)).neighbourhood
+                              : job.neighbourhood_sizes;
   if (job.synthesis.direction.enabled()) eo.grid_angles = direction_grid_angles(job.synthesis.direction);
   struct Analysis {
     std::unique_ptr<Exemplar> ex;
@@ -345,9 +349,10 @@ SynthJobReport run_synth_job(const SynthJob& job) {
   st.search = to_string(job.synthesis.search);
   if (job.synthesis.search == SearchKind::kApprox) st.approx_from_level = job.synthesis.coherent_from_level;
   st.penalty_base = job.synthesis.penalty_base;
-  st.passes = job.synthesis.passes;
-  st.coherence = job.synthesis.coherence;
-  st.coherence_slope = job.synthesis.coherence_slope;
+  const SynthesisOptions used = with_method_defaults(job.synthesis, K);
+  st.passes = used.passes;
+  st.coherence = *used.coherence;
+  st.coherence_slope = *used.coherence_slope;
   st.optimise = job.synthesis.optimise;
   st.sample = {job.sample, raw.width, raw.height, sample.width};
   st.mesh = job.mesh;

@@ -16,6 +16,13 @@
 
 namespace surftex {
 
+/// SynthesisOptions of Method::kAppearance, everything else unset (SynthJob's default).
+inline SynthesisOptions appearance_defaults() {
+  SynthesisOptions o;
+  o.method = Method::kAppearance;
+  return o;
+}
+
 struct SynthJob {
   std::string sample;                 ///< PNG or JPEG
   std::optional<std::string> mesh;    ///< a surface ...
@@ -27,8 +34,10 @@ struct SynthJob {
   std::optional<std::int64_t> faces;  ///< faces at the finest level (none: see scale)
   std::optional<double> scale;        ///< the sample's width on the surface, mesh units
   int levels = 4;
-  std::vector<int> neighbourhood_sizes;  ///< empty: 12 at level 0, 36 above
-  SynthesisOptions synthesis;
+  std::vector<int> neighbourhood_sizes;  ///< empty: the method's (method_defaults, synthesize.h)
+  /// The default method is appearance with its measured defaults (issue 21; docs/method.md
+  /// "Defaults"); Method::kPaper is the paper's, byte for byte.
+  SynthesisOptions synthesis = appearance_defaults();
   /// What each output holds, by its name:
   ///   X.ply          the synthesis surface (finest level), face colours + vertex colours;
   ///   X.surface.glb  the synthesis surface as GLB, one colour per face (unwelded);

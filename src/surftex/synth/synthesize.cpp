@@ -263,6 +263,30 @@ std::vector<double> direction_grid_angles(const DirectionSpec& spec) {
   return {0.0, 15.0, 30.0, 45.0};
 }
 
+MethodDefaults method_defaults(Method m, int levels, int base_rows) {
+  MethodDefaults d;
+  const bool structure = m == Method::kAppearance;
+  const bool three_rings = structure && base_rows >= kMinRowsForThreeRings;
+  for (int k = 0; k < levels; ++k) {
+    d.passes.push_back(structure && k < 2 ? 2 : 1);
+    d.neighbourhood.push_back(three_rings && k < 2 ? 72 : (k == 0 ? 12 : 36));
+  }
+  if (structure) d.coherence = 0.25, d.coherence_slope = 0;
+  return d;
+}
+
+SynthesisOptions with_method_defaults(SynthesisOptions o, int levels) {
+  const MethodDefaults d = method_defaults(o.method, levels, kMinRowsForThreeRings);
+  // (one value where every level has the same: the stats file keeps the paper's "passes": 1)
+  if (o.passes.empty())
+    o.passes = std::all_of(d.passes.begin(), d.passes.end(), [&](int p) { return p == d.passes[0]; })
+                   ? std::vector<int>{d.passes[0]}
+                   : d.passes;
+  if (!o.coherence) o.coherence = d.coherence;
+  if (!o.coherence_slope) o.coherence_slope = d.coherence_slope;
+  return o;
+}
+
 int level_value(const std::vector<int>& values, int k, int fallback) {
   if (values.empty()) return fallback;
   return values[values.size() == 1 ? 0 : static_cast<std::size_t>(k)];
@@ -279,8 +303,9 @@ void check_level_values(const std::vector<int>& values, int levels, int lo, int 
 }
 
 SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, const PyramidOps& ops,
-                           const SynthesisOptions& opt, const PreparedSearches* prepared) {
+                           const SynthesisOptions& options, const PreparedSearches* prepared) {
   const int K = target.num_levels();
+  const SynthesisOptions opt = with_method_defaults(options, K);
   if (ex.num_levels() != K)
     throw InvalidArgument("the sample has " + std::to_string(ex.num_levels()) + " levels and the surface " +
                           std::to_string(K) + ": they must agree");
@@ -294,9 +319,9 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   check_level_values(opt.passes, K, 1, kMaxPasses, "--passes", false);
   check_level_values(opt.optimise, K, 0, kMaxOptimise, "--optimise", true);
   if (opt.coherent_from_level < 0) throw InvalidArgument("coherent_from_level must not be negative");
-  if (!(opt.coherence >= 0 && opt.coherence <= kMaxCoherence))
+  if (!(*opt.coherence >= 0 && *opt.coherence <= kMaxCoherence))
     throw InvalidArgument("--coherence must be in [0, " + std::to_string(static_cast<int>(kMaxCoherence)) + "] (0: off)");
-  if (!(opt.coherence_slope >= -2 && opt.coherence_slope <= 2))
+  if (!(*opt.coherence_slope >= -2 && *opt.coherence_slope <= 2))
     throw InvalidArgument("--coherence-slope must be in [-2, 2] (1: halved per coarser level; 0: the same at every level)");
   if (!(opt.penalty_base >= 1.0) || !std::isfinite(opt.penalty_base))
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
@@ -304,7 +329,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
   if (oriented) {
     if (opt.method == Method::kTriplanar || opt.method == Method::kWeiLevoy || opt.method == Method::kNoReplacement ||
         appearance)
-      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(opt.method) + ")");
+      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " +
+                            to_string(opt.method) + "): add --method paper");
     if (!(opt.orientation_slack_deg >= 0)) throw InvalidArgument("the orientation slack must be >= 0 degrees");
     // (the oriented candidates hold no features of their own: a match's proposals are in its
     // subset's shifted frame, which optimise.h does not map back)
@@ -417,7 +443,7 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       // (1 + 2^(slope (k - (K-1))) kappa)^2 in squared distance (slope 1, the default:
       // Hertzmann et al. 2001, section 3.2, the bias shrinks towards coarse levels), so that
       // coherent pieces of the sample are copied whole (Ashikhmin 2001).
-      const bool biased = opt.coherence > 0 && k >= 1 && !passes[pi].two_level && !oriented;
+      const bool biased = *opt.coherence > 0 && k >= 1 && !passes[pi].two_level && !oriented;
       std::unique_ptr<CoherenceTable> coherence;
       if ((opt.search == SearchKind::kApprox && k >= std::max(1, opt.coherent_from_level) && !passes[pi].two_level &&
            !oriented) ||
@@ -426,9 +452,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
       MatchingPass mp;
       mp.reads = &N;
       if (biased) {
-        const double e = opt.coherence_slope * (k - (K - 1));  // integer slopes: exact powers of two
-        const double b =
-            1.0 + (e == std::round(e) ? std::ldexp(opt.coherence, static_cast<int>(e)) : opt.coherence * std::exp2(e));
+        const double kappa = *opt.coherence, e = *opt.coherence_slope * (k - (K - 1));  // integer slopes: exact powers of two
+        const double b = 1.0 + (e == std::round(e) ? std::ldexp(kappa, static_cast<int>(e)) : kappa * std::exp2(e));
         mp.coherence_factor = b * b;
       }
       if (passes[pi].two_level)

@@ -7,6 +7,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -57,10 +58,11 @@ using ProgressCallback = std::function<void(const ProgressEvent&)>;
 
 struct SynthesisOptions {
   Method method = Method::kPaper;
-  /// Matching passes: one value for every level, or one per level (the paper: one). Extra
+  /// Matching passes: one value for every level, or one per level; empty: the method's
+  /// default (method_defaults: the paper one, appearance two at the two coarsest levels). Extra
   /// passes buy structure at the coarse levels, where the elements are placed, and cost most
   /// at the finest, which holds 3/4 of the faces. Wei & Levoy's two passes are its own.
-  std::vector<int> passes = {1};
+  std::vector<int> passes;
   /// Texture optimisation (optimise.h; Kwatra et al. 2005): E/M iterations per level after
   /// its matching passes (every face's neighbourhood matched, then every face the robustly
   /// weighted mean of what the matches covering it propose; the finest level keeps its last
@@ -79,13 +81,14 @@ struct SynthesisOptions {
   /// The coherence bias kappa (Hertzmann et al. 2001; Ashikhmin 2001), 0: off (the paper).
   /// From level 1 on, a face takes the best of its coherent candidates (coherence.h) unless the
   /// best overall is closer by more than (1 + 2^(k - (K-1)) kappa)^2 in squared distance.
-  /// Keeps elements whole (docs/method.md "Structure"); the search stays exact.
-  double coherence = 0;
+  /// Keeps elements whole (docs/method.md "Structure"); the search stays exact. Unset: the
+  /// method's default (method_defaults: 0 for the paper, 0.25 for appearance).
+  std::optional<double> coherence;
   /// How kappa changes over the levels: level k uses kappa 2^(slope (k - (K-1))). 1 (the
   /// default): halved per level towards the coarse ones (Hertzmann et al. 2001); 0: the same
   /// at every level; -1: doubled per level towards the coarse ones, where the elements' layout
-  /// is decided. In [-2, 2].
-  double coherence_slope = 1.0;
+  /// is decided. In [-2, 2]. Unset: the method's default (1; appearance: 0).
+  std::optional<double> coherence_slope;
   /// Called every `progress_every` faces and at the end of each level (from the calling thread).
   ProgressCallback progress;
   std::int64_t progress_every = 2048;
@@ -108,6 +111,26 @@ struct SynthesisOptions {
 /// apart (any direction within 7.5 degrees; the lattice and the three rotations give the rest
 /// of the circle), or for a plane's fixed angle the one grid that offers it exactly.
 std::vector<double> direction_grid_angles(const DirectionSpec& spec);
+
+/// What a method's options default to at K levels, where SynthesisOptions (passes, coherence,
+/// coherence_slope) and SynthJob (neighbourhood sizes) leave them unset. Chosen by measurement
+/// (issue 21; docs/method.md "Defaults"): the paper's own values (one pass, no coherence bias,
+/// 12 faces at level 0 and 36 above) for every method but appearance, which gets two passes and
+/// three-ring neighbourhoods (72) at the two coarsest levels, where the elements are laid out,
+/// one pass and two rings (36) above, and kappa 0.25 at every level (slope 0): a larger kappa
+/// at the finest levels adds speckle (spectrum error 0.36 -> 0.61 on granite with kappa 1).
+struct MethodDefaults {
+  std::vector<int> passes;         ///< per level
+  std::vector<int> neighbourhood;  ///< faces per neighbourhood, per level
+  double coherence = 0, coherence_slope = 1;
+};
+/// `base_rows`: rows of the sample grid's coarsest level (sample size / 2^(K-1)); three rings
+/// need at least kMinRowsForThreeRings of them, fewer get the paper's sizes.
+MethodDefaults method_defaults(Method m, int levels, int base_rows);
+constexpr int kMinRowsForThreeRings = 8;
+/// `o` with its unset options (passes, coherence, coherence_slope) set to the method's defaults
+/// (passes: one value where all levels have the same).
+SynthesisOptions with_method_defaults(SynthesisOptions o, int levels);
 
 /// A per-level option (`SynthesisOptions::passes`, `optimise`): one value for every level or
 /// one per level. Its value at level k; `fallback` where the list is empty.
