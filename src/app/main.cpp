@@ -141,7 +141,9 @@ int main(int argc, char** argv) {
   synth->add_option("--appearance-weight", job.synthesis.appearance.weight,
                     "--method appearance: weight of the appearance part against the colours")->capture_default_str();
   synth->add_option("--penalty", job.synthesis.penalty_base, "count penalty base (1: off)")->capture_default_str();
-  synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12, 36 or 72: one, two or three rings)");
+  synth->add_option("--neighbourhood", nsizes, "faces per neighbourhood, one per level or one for all (12, 36 or 72: one, two or three rings; "
+                    "default: appearance 72 at the two coarsest levels and 36 above, the other methods 12 at level 0 "
+                    "and 36 above)");
   std::string render;
   auto* o_render = synth->add_option("--render", render,
                                      "--plane PNG: inverse (the default: the image whose grid resampling is the faces) "

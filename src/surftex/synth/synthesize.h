@@ -57,6 +57,7 @@ struct ProgressEvent {
 using ProgressCallback = std::function<void(const ProgressEvent&)>;
 
 struct SynthesisOptions {
+  /// The paper here; SynthJob (and the CLI) default to kAppearance (pipeline/job.h).
   Method method = Method::kPaper;
   /// Matching passes: one value for every level, or one per level; empty: the method's
   /// default (method_defaults: the paper one, appearance two at the two coarsest levels). Extra
