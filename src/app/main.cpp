@@ -237,8 +237,9 @@ int main(int argc, char** argv) {
       if (o_scale->count()) job.scale = scale;
       if (!stats.empty()) job.stats = stats;
       job.neighbourhood_sizes = nsizes;
-      // The default method is appearance; --direction needs the paper's (or greedy, random-init).
-      job.synthesis.method = surftex::parse_method(method.empty() ? (direction.empty() ? "appearance" : "paper") : method);
+      // Unset: SynthJob's default method, or the paper's with --direction (appearance vectors take none).
+      if (!method.empty()) job.synthesis.method = surftex::parse_method(method);
+      else if (!direction.empty()) job.synthesis.method = surftex::Method::kPaper;
       if (o_coherence->count()) job.synthesis.coherence = coherence;
       if (o_slope->count()) job.synthesis.coherence_slope = coherence_slope;
       job.synthesis.search = surftex::parse_search_kind(search);

@@ -82,10 +82,7 @@ void validate(const SynthJob& job) {
     throw InvalidArgument("--scale must be a positive length in mesh units");
   check_levels(job.levels);
   check_level_values(job.synthesis.passes, job.levels, 1, kMaxPasses, "--passes", true);
-  const std::vector<int>& optimise = job.synthesis.optimise;
-  check_level_values(optimise, job.levels, 0, kMaxOptimise, "--optimise", true);
-  if (job.synthesis.direction.enabled() && std::any_of(optimise.begin(), optimise.end(), [](int n) { return n > 0; }))
-    throw InvalidArgument("--optimise does not work with --direction yet: leave one of them out");
+  check_level_values(job.synthesis.optimise, job.levels, 0, kMaxOptimise, "--optimise", true);
   check_range(job.synthesis.penalty_base, 1.0, kMaxPenaltyBase,
               "--penalty must be a number in [1, 1e6] (1 turns the count penalty off)");
   check_levels(job.synthesis.coherent_from_level, "--approx-from");
@@ -124,10 +121,7 @@ void validate(const SynthJob& job) {
       throw InvalidArgument("--direction DEG applies to --plane N; on a mesh use x, y, z or a FILE of vectors");
     if (d.vertex_count >= 0 && job.plane)
       throw InvalidArgument("--direction FILE.ply holds one vector per vertex of an input mesh: use it with --mesh");
-    const Method m = job.synthesis.method;
-    if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement || m == Method::kAppearance)
-      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) +
-                            "): add --method paper");
+    check_oriented_options(job.synthesis);
   }
 }
 

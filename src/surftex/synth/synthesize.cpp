@@ -287,6 +287,17 @@ SynthesisOptions with_method_defaults(SynthesisOptions o, int levels) {
   return o;
 }
 
+void check_oriented_options(const SynthesisOptions& o) {
+  const Method m = o.method;
+  if (m == Method::kTriplanar || m == Method::kWeiLevoy || m == Method::kNoReplacement || m == Method::kAppearance)
+    throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " + to_string(m) +
+                          "): add --method paper");
+  // (the oriented candidates hold no features of their own: a match's proposals are in its
+  // subset's shifted frame, which optimise.h does not map back)
+  if (std::any_of(o.optimise.begin(), o.optimise.end(), [](int n) { return n > 0; }))
+    throw InvalidArgument("--optimise does not work with --direction yet: leave one of them out");
+}
+
 int level_value(const std::vector<int>& values, int k, int fallback) {
   if (values.empty()) return fallback;
   return values[values.size() == 1 ? 0 : static_cast<std::size_t>(k)];
@@ -327,15 +338,8 @@ SynthesisResult synthesize(const Exemplar& ex, const FaceHierarchy& target, cons
     throw InvalidArgument("penalty base must be a finite number >= 1 (1 turns the penalty off)");
   DirectionField field;
   if (oriented) {
-    if (opt.method == Method::kTriplanar || opt.method == Method::kWeiLevoy || opt.method == Method::kNoReplacement ||
-        appearance)
-      throw InvalidArgument("--direction works with the methods paper, greedy and random-init (not " +
-                            to_string(opt.method) + "): add --method paper");
+    check_oriented_options(opt);
     if (!(opt.orientation_slack_deg >= 0)) throw InvalidArgument("the orientation slack must be >= 0 degrees");
-    // (the oriented candidates hold no features of their own: a match's proposals are in its
-    // subset's shifted frame, which optimise.h does not map back)
-    if (std::any_of(opt.optimise.begin(), opt.optimise.end(), [](int n) { return n > 0; }))
-      throw InvalidArgument("--optimise does not work with --direction yet: leave one of them out");
     field = compute_direction_field(target, opt.direction);
   }
   if (opt.method == Method::kTriplanar) return triplanar(ex, target, ops, opt);

@@ -133,6 +133,11 @@ constexpr int kMinRowsForThreeRings = 8;
 /// (passes: one value where all levels have the same).
 SynthesisOptions with_method_defaults(SynthesisOptions o, int levels);
 
+/// Refuses (InvalidArgument) what oriented synthesis (`o.direction` enabled) cannot do: the
+/// methods triplanar, wei-levoy, no-replacement and appearance, and texture optimisation. The
+/// job checks it before any work, synthesize() again for its own callers.
+void check_oriented_options(const SynthesisOptions& o);
+
 /// A per-level option (`SynthesisOptions::passes`, `optimise`): one value for every level or
 /// one per level. Its value at level k; `fallback` where the list is empty.
 int level_value(const std::vector<int>& values, int k, int fallback);
